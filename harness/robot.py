@@ -1,0 +1,129 @@
+"""The embodiment contract: what the Controller needs from a simulated or real arm."""
+
+from __future__ import annotations
+
+import threading
+from dataclasses import dataclass
+from typing import Literal, Protocol, Union, runtime_checkable
+
+from harness.state import CameraModel, Observation, RobotState, Vec3
+
+
+class CancelToken:
+    """A thread-safe cancellation flag, checked at action boundaries and motion sub-steps."""
+
+    def __init__(self) -> None:
+        self._event = threading.Event()
+        self._reason = ""
+        self._lock = threading.Lock()
+
+    def cancel(self, reason: str) -> None:
+        with self._lock:
+            if not self._event.is_set():
+                self._reason = reason
+                self._event.set()
+
+    @property
+    def cancelled(self) -> bool:
+        return self._event.is_set()
+
+    @property
+    def reason(self) -> str:
+        with self._lock:
+            return self._reason
+
+    def wait(self, timeout: float) -> bool:
+        return self._event.wait(timeout)
+
+
+@dataclass(frozen=True)
+class TranslateStep:
+    """Move the tool point by `delta_mm` (base frame) at `speed_mm_s`, orientation held."""
+
+    delta_mm: Vec3
+    speed_mm_s: float
+    stop_on_contact: bool = False
+    kind: Literal["translate"] = "translate"
+
+
+@dataclass(frozen=True)
+class RotateStep:
+    """Rotate the tool about base-frame unit `axis` through the tool point by `angle_deg`."""
+
+    axis: Vec3
+    angle_deg: float
+    speed_deg_s: float
+    kind: Literal["rotate"] = "rotate"
+
+
+@dataclass(frozen=True)
+class GripperStep:
+    """Drive the finger gap towards `width_mm` (0 closes fully, or until the fingers stall)."""
+
+    width_mm: float
+    kind: Literal["gripper"] = "gripper"
+
+
+@dataclass(frozen=True)
+class WaitStep:
+    seconds: float
+    kind: Literal["wait"] = "wait"
+
+
+@dataclass(frozen=True)
+class HomeStep:
+    speed_mm_s: float
+    kind: Literal["home"] = "home"
+
+
+RobotStep = Union[TranslateStep, RotateStep, GripperStep, WaitStep, HomeStep]
+
+OutcomeStatus = Literal["completed", "cancelled", "blocked", "fault"]
+
+
+@dataclass(frozen=True)
+class ActionOutcome:
+    """What one executed step commanded and what the robot measured.
+
+    `status`: completed (reached its target within tolerance), cancelled (a stop arrived at a
+    sub-step), blocked (motion stalled, e.g. on contact or at a joint limit), fault.
+    """
+
+    status: OutcomeStatus
+    moved_mm: Vec3
+    rotated_deg: float
+    gripper_width_mm: float
+    holding: bool
+    duration_s: float
+    message: str = ""
+    contact: bool = False
+
+
+@runtime_checkable
+class Robot(Protocol):
+    """An arm the Controller can drive.
+
+    Contract:
+    - `observe()` returns the latest published observation without blocking on rendering
+      longer than one frame; it never moves the robot.
+    - `execute(step, cancel)` runs one resolved step to completion, checking `cancel` at
+      sub-steps of at most 50 ms, and returns the measured outcome. It never raises for
+      an ordinary stall: that is an outcome with status "blocked".
+    - `halt()` stops all motion at once and may be called from any thread.
+    - `cameras()` lists the camera models (fixed and wrist).
+    - `state()` returns the latest measured state cheaply (no rendering).
+    """
+
+    name: str
+
+    def observe(self) -> Observation: ...
+
+    def state(self) -> RobotState: ...
+
+    def execute(self, step: RobotStep, cancel: CancelToken) -> ActionOutcome: ...
+
+    def halt(self) -> None: ...
+
+    def cameras(self) -> list[CameraModel]: ...
+
+    def close(self) -> None: ...
