@@ -41,7 +41,7 @@ class _Directed(_Strict):
     axis: Axis | None = None
 
     @model_validator(mode="after")
-    def _one_of(self) -> "_Directed":
+    def _one_of(self) -> _Directed:
         if (self.direction is None) == (self.axis is None):
             raise ValueError("give exactly one of 'direction' (a word) or 'axis' (one of +x, -x, +y, -y, +z, -z)")
         return self

@@ -1,0 +1,46 @@
+"""Episode configuration: budgets, ablation switches and schedule, validated up front."""
+
+from __future__ import annotations
+
+from typing import Literal
+
+from pydantic import BaseModel, ConfigDict, Field, field_validator
+
+from harness.safety import SafetyEnvelope
+
+ABLATIONS: tuple[str, ...] = ("no-replan", "no-verifier", "no-planner", "no-monitor")
+Schedule = Literal["concurrent", "sync"]
+
+
+class Budgets(BaseModel):
+    """Limits that end an episode with a named reason when they run out."""
+
+    model_config = ConfigDict(frozen=True, extra="forbid")
+
+    wall_clock_s: float = Field(default=450.0, gt=0, description="episode wall-clock budget (paper: 450 s)")
+    cycles_per_attempt: int = Field(default=12, ge=1)
+    attempts_per_subgoal: int = Field(default=3, ge=1)
+    replans: int = Field(default=2, ge=0)
+    executor_corrections: int = Field(default=3, ge=0, description="refused proposals in a row before the attempt ends")
+
+
+class EpisodeConfig(BaseModel):
+    model_config = ConfigDict(frozen=True, extra="forbid")
+
+    budgets: Budgets = Budgets()
+    envelope: SafetyEnvelope = SafetyEnvelope()
+    ablations: frozenset[str] = frozenset()
+    schedule: Schedule = "concurrent"
+    history_len: int = Field(default=6, ge=1)
+    keyframe_every_cycle: bool = True
+
+    @field_validator("ablations")
+    @classmethod
+    def _known(cls, v: frozenset[str]) -> frozenset[str]:
+        unknown = sorted(set(v) - set(ABLATIONS))
+        if unknown:
+            raise ValueError(f"unknown ablation(s) {unknown}; valid: {list(ABLATIONS)}")
+        return v
+
+    def ablated(self, name: str) -> bool:
+        return name in self.ablations

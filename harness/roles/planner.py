@@ -1,0 +1,40 @@
+"""Planner role: instruction -> ordered subgoals with success criteria."""
+
+from __future__ import annotations
+
+from pydantic import BaseModel, ConfigDict, Field
+
+from harness.roles.base import RoleSpec, observation_images
+from harness.state import Observation
+from harness.vlm.protocol import VLMRequest
+
+
+class Subgoal(BaseModel):
+    """One intended state change with its target and an observable success criterion."""
+
+    model_config = ConfigDict(extra="ignore")
+
+    description: str = Field(min_length=1)
+    target: str = ""
+    success_criterion: str = Field(min_length=1)
+    expects_holding: bool | None = None
+
+
+class Plan(BaseModel):
+    model_config = ConfigDict(extra="ignore")
+
+    subgoals: list[Subgoal] = Field(min_length=1, max_length=10)
+    rationale: str = ""
+
+
+PLANNER = RoleSpec(name="planner", prompt="planner", schema=Plan)
+
+
+def planner_request(instruction: str, obs: Observation) -> VLMRequest[Plan]:
+    text = (
+        f"Task: {instruction}\n"
+        f"Robot: {obs.state.summary()}\n"
+        "Write the plan."
+    )
+    return PLANNER.request(text, observation_images(obs, prefix="scene "),
+                           {"instruction": instruction})
