@@ -60,7 +60,7 @@ def add_gripper(spec: mujoco.MjSpec, flange: mujoco.MjsBody, *, with_joints: boo
         return
     spec.add_equality(
         name="finger_coupling", type=mujoco.mjtEq.mjEQ_JOINT, name1=FINGER_JOINTS[1], name2=FINGER_JOINTS[0],
-        data=[0, 1, 0, 0, 0, 0, 0, 0, 0, 0, 0],
+        data=[0, 1, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0],
     )
     for act_name, joint in zip(GRIP_ACTUATORS, FINGER_JOINTS, strict=True):
         act = spec.add_actuator(name=act_name, target=joint, trntype=mujoco.mjtTrn.mjTRN_JOINT)

@@ -85,6 +85,7 @@ def add_xarm6(spec: mujoco.MjSpec, *, with_finger_joints: bool = True, actuated:
     Adds bodies link_base, link1..link6, the gripper, sites "flange" and "tcp" and (if
     `actuated`) position actuators act1..act6 with the published efforts as force limits.
     """
+    spec.compiler.degree = False  # every angle in this package's specs is in radians
     base = spec.worldbody.add_body(name="link_base", pos=[0, 0, 0])
     base.add_geom(
         name="base_geom", type=mujoco.mjtGeom.mjGEOM_CYLINDER, size=[0.065, 0.07, 0], pos=[0, 0, 0.07],
@@ -107,7 +108,6 @@ def add_xarm6(spec: mujoco.MjSpec, *, with_finger_joints: bool = True, actuated:
             )
         parent = body
     parent.add_site(name="flange", pos=[0, 0, 0], size=[0.005, 0, 0], rgba=[1, 0, 0, 1], group=3)
-    add_gripper(spec, parent, with_joints=with_finger_joints)
     if actuated:
         for i, name in enumerate(JOINT_NAMES):
             act = spec.add_actuator(name=f"act{i + 1}", target=name, trntype=mujoco.mjtTrn.mjTRN_JOINT)
@@ -117,6 +117,7 @@ def add_xarm6(spec: mujoco.MjSpec, *, with_finger_joints: bool = True, actuated:
             lo, hi = JOINT_LIMITS_DEG[i]
             act.ctrllimited = mujoco.mjtLimited.mjLIMITED_TRUE
             act.ctrlrange = [math.radians(lo), math.radians(hi)]
+    add_gripper(spec, parent, with_joints=with_finger_joints)
 
 
 def set_model_options(spec: mujoco.MjSpec) -> None:
