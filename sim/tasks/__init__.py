@@ -1,0 +1,8 @@
+"""Tasks and suites: data plus success predicates over simulator state."""
+
+from sim.tasks import pick_place as _pick_place  # noqa: F401  (registers the tasks)
+from sim.tasks.layout import Placement
+from sim.tasks.registry import TASKS, UnknownTask, get_task, list_tasks, register, suites
+from sim.tasks.spec import TaskSpec
+
+__all__ = ["TASKS", "Placement", "TaskSpec", "UnknownTask", "get_task", "list_tasks", "register", "suites"]

@@ -1,0 +1,57 @@
+"""What the oracle reads: a privileged, read-only view of the simulator state (mm, degrees)."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from sim.catalog import CatalogEntry, get_entry
+from sim.tasks.predicates import BodyState, PlacementCheck, Relation, check_placement
+
+
+@dataclass(frozen=True)
+class ObjectView:
+    name: str
+    entry: CatalogEntry
+    pos_mm: tuple[float, float, float]
+    yaw_deg: float
+    speed_mm_s: float
+    touching_gripper: bool
+
+    @property
+    def top_mm(self) -> float:
+        return self.pos_mm[2] + self.entry.height_mm
+
+    def body(self) -> BodyState:
+        return BodyState(self.pos_mm, self.yaw_deg, self.speed_mm_s, self.touching_gripper)
+
+
+@dataclass(frozen=True)
+class OracleScene:
+    """Ground truth at one instant: every scene item, the tool point, the gripper."""
+
+    objects: dict[str, ObjectView]
+    tcp_mm: tuple[float, float, float]
+    finger_axis: tuple[float, float, float]  # world direction the fingers close along
+    gap_mm: float
+    holding: str | None  # the object held between both pads, if any
+    t_sim: float
+
+    def obj(self, name: str) -> ObjectView:
+        return self.objects[name]
+
+    def placement(self, target: str, receiver: str, relation: Relation) -> PlacementCheck:
+        t, r = self.objects[target], self.objects[receiver]
+        return check_placement(t.entry.name, t.body(), r.entry.name, r.body(), relation)
+
+    def tallest_top_mm(self, exclude: tuple[str, ...] = ()) -> float:
+        tops = [o.top_mm for n, o in self.objects.items() if n not in exclude]
+        return max(tops, default=0.0)
+
+    def xy_distance(self, name: str) -> float:
+        o = self.objects[name]
+        return math.hypot(o.pos_mm[0] - self.tcp_mm[0], o.pos_mm[1] - self.tcp_mm[1])
+
+
+def catalog_of(name: str) -> CatalogEntry:
+    return get_entry(name)

@@ -1,0 +1,62 @@
+"""Seeded layout samplers: where a task's objects start on the table (mm, base frame)."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from sim.catalog import get_entry
+from sim.errors import SimError
+from sim.scene import Placement
+
+
+@dataclass(frozen=True)
+class Region:
+    """An axis-aligned rectangle on the table (mm) that a placement is sampled from."""
+
+    x: tuple[float, float]
+    y: tuple[float, float]
+
+    def mirrored(self) -> Region:
+        return Region(self.x, (-self.y[1], -self.y[0]))
+
+
+# Regions inside the arm's comfortable reach with the tool pointing down.
+RECEIVER_REGION = Region((400.0, 470.0), (150.0, 210.0))
+TARGET_REGION = Region((340.0, 480.0), (-200.0, -70.0))
+DISTRACTOR_REGION = Region((300.0, 560.0), (-260.0, 260.0))
+
+
+def footprint_radius_mm(catalog: str) -> float:
+    hx, hy, _ = get_entry(catalog).half_extents_mm
+    return math.hypot(hx, hy)
+
+
+def sample_layout(seed: int, target: str, receiver: str, distractors: tuple[str, ...],
+                  yaw_jitter_deg: float = 15.0, clearance_mm: float = 25.0) -> list[Placement]:
+    """Place receiver, target and distractors without overlaps. The receiver's side (left or
+    right of the robot) and every pose follow from `seed`, so a seed reproduces a scene."""
+    rng = np.random.default_rng(seed)
+    flip = bool(rng.integers(0, 2))
+    rec_region = RECEIVER_REGION.mirrored() if flip else RECEIVER_REGION
+    tgt_region = TARGET_REGION.mirrored() if flip else TARGET_REGION
+    placed: list[Placement] = []
+    plan = [(receiver, rec_region, 0.0), (target, tgt_region, yaw_jitter_deg)]
+    plan += [(d, DISTRACTOR_REGION, yaw_jitter_deg) for d in distractors]
+    for catalog, region, jitter in plan:
+        placed.append(_sample_one(rng, catalog, region, jitter, placed, clearance_mm))
+    return placed
+
+
+def _sample_one(rng: np.random.Generator, catalog: str, region: Region, jitter: float,
+                placed: list[Placement], clearance_mm: float, tries: int = 400) -> Placement:
+    r = footprint_radius_mm(catalog)
+    for _ in range(tries):
+        x = float(rng.uniform(*region.x))
+        y = float(rng.uniform(*region.y))
+        if all(math.hypot(x - p.x_mm, y - p.y_mm) > r + footprint_radius_mm(p.catalog) + clearance_mm for p in placed):
+            yaw = float(rng.uniform(-jitter, jitter)) if jitter > 0 else 0.0
+            return Placement(catalog, catalog, round(x, 1), round(y, 1), round(yaw, 1))
+    raise SimError(f"could not place {catalog!r} without overlap in x {region.x}, y {region.y}")
