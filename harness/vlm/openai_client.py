@@ -498,9 +498,7 @@ class OpenAIClient:
         text = _content_text(message.get("content"))
         if text is None or not text.strip():
             hint = " (max_tokens too small for a reasoning model?)" if finish_reason == "length" else ""
-            raise VLMError(
-                f"model refused or returned no answer: empty content (finish_reason={finish_reason}){hint}"
-            )
+            raise VLMError(f"model refused or returned no answer: empty content (finish_reason={finish_reason}){hint}")
         return _Exchange(text=text, finish_reason=finish_reason)
 
     def _parse(self, schema: type[T], text: str, finish_reason: str | None) -> T:

@@ -114,9 +114,7 @@ def _make_openai(**settings: Any) -> VLM:
     return OpenAIClient(**settings)
 
 
-def _make_replay(
-    path: str | None = None, records: list[dict[str, Any]] | None = None, **options: Any
-) -> VLM:
+def _make_replay(path: str | None = None, records: list[dict[str, Any]] | None = None, **options: Any) -> VLM:
     if (path is None) == (records is None):
         raise ValueError("the replay backend needs exactly one of path= or records=")
     if path is not None:

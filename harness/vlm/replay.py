@@ -147,7 +147,9 @@ class ReplayVLM:
         queue = self._queues.get(role)
         if queue is None:
             roles = ", ".join(sorted(self._queues)) or "none"
-            raise VLMError(f"replay from {self.source}: no recorded answers for role {role!r} (recorded roles: {roles})")
+            raise VLMError(
+                f"replay from {self.source}: no recorded answers for role {role!r} (recorded roles: {roles})"
+            )
         if not queue:
             raise VLMError(
                 f"replay from {self.source} ran out of answers for role {role!r}: "
