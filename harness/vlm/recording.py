@@ -3,7 +3,7 @@
 A record is a JSON-serialisable dict::
 
     {"format": 1, "seq": 0, "t_wall": 1718000000.0, "role": "planner", "schema": "Plan",
-     "request_hash": "3f2a...", "backend": "openai", "model": "gpt-4o", "raw_text": "{...}",
+     "request_hash": "3f2a...", "oracle": false, "backend": "openai", "model": "gpt-4o", "raw_text": "{...}",
      "value": {...}, "latency_s": 1.2, "prompt_tokens": 900, "completion_tokens": 80,
      "attempts": 1, "error": null}
 
@@ -142,6 +142,7 @@ class RecordingVLM:
             "role": request.role,
             "schema": request.schema.__name__,
             "request_hash": request_hash(request),
+            "oracle": self.is_oracle,
         }
 
     def _emit(self, record: Record) -> None:

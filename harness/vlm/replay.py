@@ -59,7 +59,8 @@ class ReplayVLM:
     whose role differs from the next record's role raises). `check_requests=True` requires each
     request's hash (text content + schema name) to match the recorded one.
     Results report backend "replay", the recorded model, the replay's own (tiny) latency, and
-    zero tokens (none were spent).
+    zero tokens (none were spent). Replaying answers recorded from an oracle backend is still
+    oracle output: `is_oracle` is True when any record says ``"oracle": true``.
     """
 
     name = "replay"
@@ -77,6 +78,7 @@ class ReplayVLM:
         for i, rec in enumerate(self._all):
             if not isinstance(rec.get("role"), str):
                 raise VLMError(f"replay record #{i} from {source} has no 'role'")
+        self.is_oracle = any(bool(rec.get("oracle")) for rec in self._all)
         self.strict_order = strict_order
         self.check_requests = check_requests
         self.source = source

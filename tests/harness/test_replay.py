@@ -139,7 +139,12 @@ def test_request_hash_covers_text_and_schema_not_pixels() -> None:
 def test_recording_an_oracle_keeps_the_oracle_label() -> None:
     inner = ScriptedVLM({})
     inner.is_oracle = True  # type: ignore[misc]
-    assert RecordingVLM(inner).is_oracle is True
+    inner.answers = {"planner": [{"subgoals": ["x"]}]}
+    rec = RecordingVLM(inner)
+    assert rec.is_oracle is True
+    rec.call(req("planner", Plan))
+    assert rec.records[0]["oracle"] is True
+    assert ReplayVLM.from_records(rec.records).is_oracle is True
 
 
 # ---------------------------------------------------------------------- replay
@@ -149,6 +154,7 @@ def test_replay_round_trip_per_role_order(tmp_path: Path) -> None:
     path = tmp_path / "vlm.jsonl"
     recorded_session(path)
     replay = ReplayVLM.from_file(path)
+    assert replay.is_oracle is False
     assert replay.remaining() == {"planner": 2, "verifier": 3}
     # Interleave differently from the recording: order holds per role only.
     assert replay.call(req("verifier", Verdict)).value == Verdict(success=False, reason="missed")
