@@ -169,7 +169,7 @@ class Episode:
                           proposal=proposal.model_dump(mode="json"))
             record, refused = self._execute(proposal)
             history.append(record)
-            self.progress(f"cycle {self.cycles}: {record.line()}")
+            self.progress(record.line())
             if refused:
                 refusals += 1
                 if refusals > budgets.executor_corrections:

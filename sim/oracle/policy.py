@@ -63,8 +63,8 @@ def pick(scene: OracleScene, target: str) -> Proposal:
     if scene.holding == target:
         rise = min(max(lift_z, tz + 60.0), 500.0) - tz
         if obj.pos_mm[2] > 40.0 and rise < Z_TOL_MM:
-            return {"assessment": f"holding the {obj.entry.description} clear of the table", "done": True}
-        return {"assessment": f"holding the {obj.entry.description}; lifting it", "done": True,
+            return {"assessment": f"holding the {obj.label} clear of the table", "done": True}
+        return {"assessment": f"holding the {obj.label}; lifting it", "done": True,
                 "command": {"actions": _moves((0, 0, max(rise, 60.0)))}, "expect": "the object rises with the gripper"}
     actions: list[dict[str, Any]] = []
     if scene.holding is not None:
@@ -81,7 +81,7 @@ def pick(scene: OracleScene, target: str) -> Proposal:
         if yaw:
             actions.append(yaw)
         actions += _moves((obj.pos_mm[0] - tx, obj.pos_mm[1] - ty, 0.0))
-        return {"assessment": f"the {obj.entry.description} is {scene.xy_distance(target):.0f} mm away; moving above it",
+        return {"assessment": f"the {obj.label} is {scene.xy_distance(target):.0f} mm away; moving above it",
                 "done": False, "command": {"actions": actions}, "expect": "tool above the object"}
     if not opened:
         return {"assessment": "above the object but the gripper is not open", "done": False,
@@ -89,7 +89,7 @@ def pick(scene: OracleScene, target: str) -> Proposal:
     gz = grasp_z(obj)
     actions = _moves((0, 0, gz - tz)) if abs(tz - gz) > Z_TOL_MM else []
     actions.append({"type": "gripper", "state": "close"})
-    return {"assessment": f"above the {obj.entry.description}; descending and closing", "done": False,
+    return {"assessment": f"above the {obj.label}; descending and closing", "done": False,
             "command": {"actions": actions}, "expect": "the object between the closed fingers"}
 
 
@@ -102,7 +102,7 @@ def place(scene: OracleScene, target: str, receiver: str, relation: Relation) ->
         if check.inside and check.released:
             retreat = max(0.0, obj.top_mm + CLEAR_MM - tz)
             cmd = {"actions": _moves((0, 0, retreat))} if retreat > Z_TOL_MM else None
-            return {"assessment": f"the {obj.entry.description} is {relation} the {rec.entry.description}", "done": True,
+            return {"assessment": f"the {obj.label} is {relation} the {rec.label}", "done": True,
                     **({"command": cmd} if cmd else {})}
         return pick(scene, target) | {"done": False}
     hang = tz - obj.pos_mm[2]
@@ -111,11 +111,11 @@ def place(scene: OracleScene, target: str, receiver: str, relation: Relation) ->
     if math.hypot(dx, dy) > XY_TOL_MM * 1.5:
         actions = _moves((0, 0, carry_z - tz)) if tz < carry_z - Z_TOL_MM else []
         actions += _moves((dx, dy, 0.0))
-        return {"assessment": f"carrying the {obj.entry.description} towards the {rec.entry.description}",
+        return {"assessment": f"carrying the {obj.label} towards the {rec.label}",
                 "done": False, "command": {"actions": actions}, "expect": "the object above the receiver"}
     release_z = rec.pos_mm[2] + rec.entry.floor_top_mm + 12.0 + hang
     actions = _moves((0, 0, release_z - tz)) if abs(release_z - tz) > Z_TOL_MM else []
     actions.append({"type": "gripper", "state": "open"})
     actions += _moves((0, 0, 80.0))
-    return {"assessment": f"above the {rec.entry.description}; lowering and releasing", "done": True,
+    return {"assessment": f"above the {rec.label}; lowering and releasing", "done": True,
             "command": {"actions": actions}, "expect": f"the object rests {relation} the receiver"}

@@ -19,6 +19,10 @@ class ObjectView:
     touching_gripper: bool
 
     @property
+    def label(self) -> str:
+        return self.name.replace("_", " ")
+
+    @property
     def top_mm(self) -> float:
         return self.pos_mm[2] + self.entry.height_mm
 

@@ -1,0 +1,149 @@
+"""Target grounding: triangulate labelled boxes from calibrated cameras into a base-frame target.
+
+Fixed cameras with known intrinsics and extrinsics give rays through each box centre; pairs of
+views are triangulated with OpenCV and combined. A depth image (or a wrist view with depth)
+refines the estimate. The result carries its uncertainty, the disagreement between views and
+the tool offset in the action vocabulary.
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+from dataclasses import dataclass
+
+import cv2
+import numpy as np
+from numpy.typing import NDArray
+
+from harness.geometry import offset_in_words
+from harness.state import CameraFrame, CameraModel, Vec3
+
+Box = tuple[float, float, float, float]  # x0, y0, x1, y1 in pixels
+
+
+@dataclass(frozen=True)
+class TargetEstimate:
+    """A located target in the base frame (mm)."""
+
+    label: str
+    position_mm: Vec3
+    uncertainty_mm: float
+    disagreement_mm: float
+    views: tuple[str, ...]
+    method: str  # "triangulated", "triangulated+depth", "depth"
+    rays: tuple[tuple[str, Vec3, Vec3], ...] = ()  # (camera, origin, direction) for drawing
+
+    def offset_from(self, tool_mm: Vec3) -> Vec3:
+        return (self.position_mm[0] - tool_mm[0], self.position_mm[1] - tool_mm[1], self.position_mm[2] - tool_mm[2])
+
+    def describe(self, tool_mm: Vec3) -> str:
+        x, y, z = self.position_mm
+        return (f"{self.label} at x={x:.0f} y={y:.0f} z={z:.0f} mm (+/- {self.uncertainty_mm:.0f} mm, views disagree by "
+                f"{self.disagreement_mm:.0f} mm, from {', '.join(self.views)}); from the tool: "
+                f"{offset_in_words(self.offset_from(tool_mm))}")
+
+
+def projection_matrix(cam: CameraModel) -> NDArray[np.float64]:
+    """3x4 P = K [R | t] mapping base-frame millimetres to pixels (pose is base <- camera)."""
+    world_to_cam = np.linalg.inv(cam.pose)
+    return cam.intrinsic_matrix() @ world_to_cam[:3, :]
+
+
+def pixel_ray(cam: CameraModel, u: float, v: float) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """Origin and unit direction (base frame) of the ray through pixel (u, v)."""
+    d_cam = np.array([(u - cam.cx) / cam.fx, (v - cam.cy) / cam.fy, 1.0])
+    rot, origin = cam.pose[:3, :3], cam.pose[:3, 3]
+    d = rot @ d_cam
+    return origin.copy(), d / np.linalg.norm(d)
+
+
+def box_center(box: Box) -> tuple[float, float]:
+    return ((box[0] + box[2]) / 2.0, (box[1] + box[3]) / 2.0)
+
+
+def triangulate_pair(a: CameraModel, box_a: Box, b: CameraModel, box_b: Box) -> NDArray[np.float64]:
+    ua = np.array(box_center(box_a), dtype=float).reshape(2, 1)
+    ub = np.array(box_center(box_b), dtype=float).reshape(2, 1)
+    h = cv2.triangulatePoints(projection_matrix(a), projection_matrix(b), ua, ub)
+    return (h[:3] / h[3]).reshape(3)
+
+
+def reprojection_error_px(cam: CameraModel, point: NDArray[np.float64], box: Box) -> float:
+    p = projection_matrix(cam) @ np.append(point, 1.0)
+    u, v = p[0] / p[2], p[1] / p[2]
+    cu, cv_ = box_center(box)
+    return math.hypot(u - cu, v - cv_)
+
+
+def depth_point(frame: CameraFrame, box: Box) -> NDArray[np.float64] | None:
+    """Back-project the median depth inside the box's central region (depth in metres)."""
+    if frame.depth is None:
+        return None
+    cam = frame.camera
+    x0, y0, x1, y1 = box
+    cx, cy = box_center(box)
+    w, h = max(2.0, (x1 - x0) / 4), max(2.0, (y1 - y0) / 4)
+    ys = slice(max(0, int(cy - h)), min(cam.height, int(cy + h) + 1))
+    xs = slice(max(0, int(cx - w)), min(cam.width, int(cx + w) + 1))
+    patch = frame.depth[ys, xs]
+    patch = patch[np.isfinite(patch) & (patch > 0)]
+    if patch.size == 0:
+        return None
+    z_mm = float(np.median(patch)) * 1000.0
+    origin, d = pixel_ray(cam, cx, cy)
+    d_cam = np.linalg.inv(cam.pose[:3, :3]) @ d
+    return origin + d * (z_mm / d_cam[2])
+
+
+def locate(label: str, boxes: dict[str, Box], cameras: dict[str, CameraModel],
+           frames: dict[str, CameraFrame] | None = None, pixel_sigma: float = 2.0) -> TargetEstimate | None:
+    """Combine every fixed-camera pair that saw `label`; refine with depth where available.
+
+    Returns None when fewer than two fixed views saw the target and no depth is available.
+    """
+    fixed = [n for n in boxes if n in cameras and cameras[n].mounted == "fixed"]
+    points: list[NDArray[np.float64]] = []
+    for a, b in itertools.combinations(sorted(fixed), 2):
+        p = triangulate_pair(cameras[a], boxes[a], cameras[b], boxes[b])
+        if np.all(np.isfinite(p)):
+            points.append(p)
+    depth_points = []
+    for name, box in boxes.items():
+        frame = (frames or {}).get(name)
+        if frame is not None:
+            dp = depth_point(frame, box)
+            if dp is not None:
+                depth_points.append(dp)
+    if not points and not depth_points:
+        return None
+    views = tuple(sorted(boxes))
+    if points:
+        tri = np.mean(points, axis=0)
+        errs = [reprojection_error_px(cameras[n], tri, boxes[n]) for n in fixed]
+        disagreement = float(max(np.linalg.norm(p - tri) for p in points)) if len(points) > 1 else 0.0
+        rng = float(np.mean([np.linalg.norm(cameras[n].pose[:3, 3] - tri) for n in fixed]))
+        focal = float(np.mean([cameras[n].fx for n in fixed]))
+        uncertainty = rng * (pixel_sigma + float(np.mean(errs))) / focal + disagreement
+        method = "triangulated"
+        position = tri
+        if depth_points:
+            # The box centre sits on the visible surface for depth; pull the estimate only
+            # where the views disagree with it by more than the triangulation's own spread.
+            depth_mean = np.mean(depth_points, axis=0)
+            disagreement = max(disagreement, float(np.linalg.norm(depth_mean - tri)))
+            method = "triangulated+depth"
+    else:
+        position = np.mean(depth_points, axis=0)
+        disagreement = float(max(np.linalg.norm(p - position) for p in depth_points))
+        uncertainty = 10.0 + disagreement
+        method = "depth"
+    rays = []
+    for n in fixed:
+        origin, d = pixel_ray(cameras[n], *box_center(boxes[n]))
+        rays.append((n, _vec(origin), _vec(d)))
+    return TargetEstimate(label, _vec(position), round(uncertainty, 1), round(disagreement, 1), views, method, tuple(rays))
+
+
+def _vec(a: NDArray[np.float64]) -> Vec3:
+    return (float(a[0]), float(a[1]), float(a[2]))

@@ -1,0 +1,112 @@
+"""TaskEnv: one task, one seeded scene, one SimRobot, and the judge of the task's predicate.
+
+This is what `motormind run` and the service's worker processes use to run an episode.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from types import TracebackType
+from typing import Any
+
+from harness.config import EpisodeConfig
+from harness.controller import Controller
+from harness.episode import Episode, FrameSink
+from harness.events import EventSink
+from harness.geometry import rpy_to_matrix
+from harness.operator import OperatorChannel
+from harness.robot import CancelToken, WaitStep
+from harness.vlm.protocol import VLM
+from sim.catalog import get_entry
+from sim.oracle import Goal, ObjectView, OracleScene, OracleVLM
+from sim.robot import Clock, SimRobot
+from sim.tasks.predicates import BodyState, PlacementCheck, check_placement
+from sim.tasks.spec import TaskSpec
+from sim.world import WorldSnapshot
+
+SETTLE_S = 0.5
+
+
+def oracle_scene(snap: WorldSnapshot) -> OracleScene:
+    """Privileged snapshot -> the oracle's view of it."""
+    objects = {
+        name: ObjectView(name, get_entry(o.catalog), o.position_mm, o.yaw_deg, o.speed_mm_s,
+                         o.touches_left_pad or o.touches_right_pad)
+        for name, o in snap.objects.items()
+    }
+    axis = rpy_to_matrix(snap.tcp_rpy_deg)[:, 1]
+    return OracleScene(objects, snap.tcp_pos_mm, (float(axis[0]), float(axis[1]), float(axis[2])),
+                       snap.gripper_gap_mm, snap.holding, snap.t_sim)
+
+
+def judge(task: TaskSpec, snap: WorldSnapshot, target: str | None = None, receiver: str | None = None) -> PlacementCheck:
+    """The task's success predicate over simulator state."""
+    t, r = snap.obj(target or task.target), snap.obj(receiver or task.receiver)
+    return check_placement(t.catalog, BodyState(t.position_mm, t.yaw_deg, t.speed_mm_s,
+                                                t.touches_left_pad or t.touches_right_pad),
+                           r.catalog, BodyState(r.position_mm, r.yaw_deg, r.speed_mm_s, False), task.relation)
+
+
+class TaskEnv:
+    """Builds the task's scene for a seed; runs episodes; judges success by the predicate."""
+
+    def __init__(self, task: TaskSpec, seed: int, clock: Clock = "paused", depth: bool = False) -> None:
+        if seed < 0:
+            raise ValueError(f"seed must be non-negative, got {seed}")
+        self.task = task
+        self.seed = seed
+        self.goal = Goal(task.instruction, task.target, task.receiver, task.relation)
+        self.robot = SimRobot(task.layout(seed), clock=clock, depth=depth)
+        home = self.robot.state()
+        self.home_pos_mm, self.home_rpy_deg = home.tool_pos_mm, home.tool_rpy_deg
+
+    def __enter__(self) -> TaskEnv:
+        return self
+
+    def __exit__(self, *exc: object | TracebackType) -> None:
+        self.close()
+
+    def close(self) -> None:
+        self.robot.close()
+
+    def oracle(self) -> OracleVLM:
+        return OracleVLM(lambda: oracle_scene(self.robot.snapshot()), lambda: self.goal)
+
+    def success(self) -> PlacementCheck:
+        return judge(self.task, self.robot.snapshot(), self.goal.target, self.goal.receiver)
+
+    def run_episode(self, config: EpisodeConfig | None = None, *, backend: VLM | None = None,
+                    progress: Callable[[str], None] | None = None, sinks: list[EventSink] | None = None,
+                    operator: OperatorChannel | None = None, frame_sink: FrameSink | None = None,
+                    episode_id: str | None = None) -> dict[str, Any]:
+        config = config or EpisodeConfig()
+        backend = backend or self.oracle()
+        controller = Controller(self.robot, config.envelope, self.home_pos_mm, self.home_rpy_deg)
+        episode = Episode(self.robot, backend, self.task.instruction, config, episode_id=episode_id, sinks=sinks,
+                          operator=operator, controller=controller, frame_sink=frame_sink, progress=progress,
+                          sim_clock=self.robot.sim_time)
+        result = episode.run()
+        if result.failure != "emergency_stop":
+            self.robot.execute(WaitStep(SETTLE_S), CancelToken())  # let the scene come to rest before judging
+        check = self.success()
+        failure = None if check.success else (result.failure or "predicate_failed")
+        return {
+            "task": self.task.id,
+            "seed": self.seed,
+            "instruction": self.task.instruction,
+            "success": check.success,
+            "predicate": check.explain(),
+            "status": result.status,
+            "failure": failure,
+            "failure_detail": result.failure_detail,
+            "wall_time_s": result.wall_time_s,
+            "sim_time_s": round(self.robot.sim_time(), 3),
+            "cycles": result.cycles,
+            "vlm_calls": result.vlm_calls,
+            "replans": result.replans,
+            "subgoals_done": result.subgoals_done,
+            "subgoals_total": result.subgoals_total,
+            "backend": result.backend,
+            "oracle": result.oracle,
+            "episode_id": result.episode_id,
+        }
