@@ -7,7 +7,9 @@ the thread that made them, so a CameraRig must live on the simulation thread.
 
 from __future__ import annotations
 
+import importlib
 import math
+import os
 
 import mujoco
 import numpy as np
@@ -70,10 +72,23 @@ def project(camera: CameraModel, point_mm: NDArray[np.float64]) -> tuple[float, 
     return camera.fx * pc[0] / pc[2] + camera.cx, camera.fy * pc[1] / pc[2] + camera.cy, float(pc[2])
 
 
+def _ensure_gl_backend() -> None:
+    """If mujoco was imported before `sim` set MUJOCO_GL, its renderer picked a backend from the
+    empty variable (GLFW, which needs a display). Rebind it to the backend MUJOCO_GL names now."""
+    from mujoco.rendering.classic import gl_context
+
+    wanted = os.environ.get("MUJOCO_GL", "").lower().strip()
+    if getattr(gl_context, "_MUJOCO_GL", wanted) == wanted or wanted not in ("egl", "osmesa"):
+        return
+    gl_context.GLContext = importlib.import_module(f"mujoco.{wanted}").GLContext
+    gl_context._MUJOCO_GL = wanted
+
+
 class CameraRig:
     """Renderers for one model, one per image size, created lazily on the calling (sim) thread."""
 
     def __init__(self, model: mujoco.MjModel) -> None:
+        _ensure_gl_backend()
         self._model = model
         self._renderers: dict[tuple[int, int], mujoco.Renderer] = {}
 

@@ -8,6 +8,7 @@ Objects get free joints (physical grasps); receivers are static mocap bodies.
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import mujoco
@@ -137,7 +138,7 @@ def build_spec(placements: list[Placement] | tuple[Placement, ...]) -> mujoco.Mj
     return spec
 
 
-def build_scene(placements: list[Placement] | tuple[Placement, ...] | list[tuple[str, str, float, float, float]]) -> Scene:
+def build_scene(placements: Sequence[Placement | tuple[str, str, float, float, float]]) -> Scene:
     """Compile a scene from placements (Placement objects or plain 5-tuples)."""
     pl = tuple(p if isinstance(p, Placement) else Placement(*p) for p in placements)
     model = build_spec(pl).compile()

@@ -1,0 +1,195 @@
+"""The simulation core owned by the stepping thread: model, data, IK, renderers, measurements.
+
+Nothing here is thread-safe: only the SimRobot's stepping thread may call it (or code that the
+thread runs through `SimRobot.run_on_sim_thread`).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+
+import mujoco
+import numpy as np
+from numpy.typing import NDArray
+
+from harness.state import RobotState
+from sim.cameras import CameraRig
+from sim.gripper import FINGER_JOINTS, FINGER_TRAVEL_M, GRIP_ACTUATORS, PAD_NAMES
+from sim.ik import DiffIK
+from sim.scene import Scene
+from sim.xarm6 import HOME_JOINTS_DEG, JOINT_NAMES, mat_to_rpy
+
+CONTROL_DT = 0.05
+HOLD_MIN_GAP_M = 0.002
+
+
+class ArmSim:
+    """One scene's physics with the xArm6: stepping, contact queries and measured state."""
+
+    def __init__(self, scene: Scene) -> None:
+        self.scene = scene
+        self.model = scene.model
+        self.data = mujoco.MjData(self.model)
+        m = self.model
+        self.substeps = max(1, round(CONTROL_DT / m.opt.timestep))
+        self.arm_qpos = np.array([m.jnt_qposadr[m.joint(n).id] for n in JOINT_NAMES])
+        self.arm_dof = np.array([m.jnt_dofadr[m.joint(n).id] for n in JOINT_NAMES])
+        self.arm_act = np.array([m.actuator(f"act{i + 1}").id for i in range(6)])
+        self.finger_qpos = np.array([m.jnt_qposadr[m.joint(n).id] for n in FINGER_JOINTS])
+        self.grip_act = np.array([m.actuator(n).id for n in GRIP_ACTUATORS])
+        self.tcp_site = m.site("tcp").id
+        self.pads = tuple(m.geom(n).id for n in PAD_NAMES)
+        robot_bodies = {m.body(n).id for n in ("link1", "link2", "link3", "link4", "link5", "link6", "gripper",
+                                                "finger_left", "finger_right")}
+        self.robot_geom = np.isin(m.geom_bodyid, list(robot_bodies))
+        self.env_geom = np.zeros(m.ngeom, dtype=bool)  # table and floor: never to be pushed into
+        self.env_geom[[scene.table_geom, m.geom("floor").id]] = True
+        self.geom_item = np.full(m.ngeom, -1, dtype=int)  # geom -> index into item_names
+        self.item_names = tuple(scene.items)
+        for k, item in enumerate(scene.items.values()):
+            self.geom_item[list(item.geom_ids)] = k
+        self.ik = DiffIK()
+        self.rig = CameraRig(self.model)
+        self.pace: Callable[[], None] = lambda: None  # realtime mode sleeps here once per control step
+        self.last_observed_tcp: NDArray[np.float64] | None = None
+        self.last_observed_mat: NDArray[np.float64] | None = None
+        self.reset_home()
+
+    # ---- setup -------------------------------------------------------------------------------
+    def reset_home(self, gap_m: float = 0.08, settle_s: float = 0.3) -> None:
+        d = self.data
+        q = np.radians(HOME_JOINTS_DEG)
+        d.qpos[self.arm_qpos] = q
+        d.ctrl[self.arm_act] = q
+        d.qpos[self.finger_qpos] = gap_m / 2
+        d.ctrl[self.grip_act] = gap_m / 2
+        mujoco.mj_forward(self.model, d)
+        for _ in range(round(settle_s / CONTROL_DT)):
+            self.physics_step()
+
+    # ---- stepping ----------------------------------------------------------------------------
+    def physics_step(self) -> bool:
+        """Advance one control period (25 physics steps). True if the robot touched the table."""
+        touched = False
+        for _ in range(self.substeps):
+            mujoco.mj_step(self.model, self.data)
+            if not touched and self.data.ncon:
+                touched = self.robot_env_contact()
+        return touched
+
+    def robot_env_contact(self) -> bool:
+        n = self.data.ncon
+        if n == 0:
+            return False
+        g = self.data.contact.geom[:n]
+        rob = self.robot_geom[g]
+        env = self.env_geom[g]
+        return bool(np.any((rob[:, 0] & env[:, 1]) | (rob[:, 1] & env[:, 0])))
+
+    def robot_object_contacts(self) -> set[str]:
+        """Names of scene items touched by any robot geom (pads included)."""
+        out: set[str] = set()
+        for i in range(self.data.ncon):
+            g1, g2 = self.data.contact.geom[i]
+            if self.robot_geom[g1] and self.geom_item[g2] >= 0:
+                out.add(self.item_names[self.geom_item[g2]])
+            elif self.robot_geom[g2] and self.geom_item[g1] >= 0:
+                out.add(self.item_names[self.geom_item[g1]])
+        return out
+
+    def pad_contacts(self) -> tuple[set[str], set[str]]:
+        """Items touched by the left and the right pad."""
+        left: set[str] = set()
+        right: set[str] = set()
+        for i in range(self.data.ncon):
+            g1, g2 = (int(v) for v in self.data.contact.geom[i])
+            for pad, other in ((g1, g2), (g2, g1)):
+                k = self.geom_item[other]
+                if k >= 0 and pad in self.pads:
+                    (left if pad == self.pads[0] else right).add(self.item_names[k])
+        return left, right
+
+    def item_contacts(self) -> dict[str, set[str]]:
+        """For every item, the names of other items and of "table"/"robot" it touches."""
+        out: dict[str, set[str]] = {n: set() for n in self.item_names}
+        for i in range(self.data.ncon):
+            g = [int(v) for v in self.data.contact.geom[i]]
+            labels = []
+            for gid in g:
+                k = self.geom_item[gid]
+                labels.append(self.item_names[k] if k >= 0 else ("robot" if self.robot_geom[gid] else
+                              ("table" if gid == self.scene.table_geom else "world")))
+            for a, b, gid in ((labels[0], labels[1], g[0]), (labels[1], labels[0], g[1])):
+                if self.geom_item[gid] >= 0 and a != b:
+                    out[a].add(b)
+        return out
+
+    # ---- measurements ------------------------------------------------------------------------
+    def q(self) -> NDArray[np.float64]:
+        return self.data.qpos[self.arm_qpos].copy()
+
+    def tcp(self) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        return self.data.site_xpos[self.tcp_site].copy(), self.data.site_xmat[self.tcp_site].reshape(3, 3).copy()
+
+    def gap_m(self) -> float:
+        return float(np.sum(self.data.qpos[self.finger_qpos]))
+
+    def holding(self) -> str | None:
+        """The item both pads touch, if the fingers are not fully closed; else None."""
+        if self.gap_m() <= HOLD_MIN_GAP_M:
+            return None
+        left, right = self.pad_contacts()
+        both = left & right
+        free = [n for n in both if self.scene.items[n].entry.kind == "object"]
+        return free[0] if free else None
+
+    def set_arm_ctrl(self, q: NDArray[np.float64]) -> None:
+        self.data.ctrl[self.arm_act] = q
+
+    def set_grip_ctrl(self, gap_m: float) -> None:
+        self.data.ctrl[self.grip_act] = min(max(gap_m / 2.0, 0.0), FINGER_TRAVEL_M)
+
+    def freeze(self) -> None:
+        """Hold the arm where it is now."""
+        self.set_arm_ctrl(self.q())
+
+    def robot_state(self, fault: str | None = None) -> RobotState:
+        pos, mat = self.tcp()
+        prev, prev_mat = self.last_observed_tcp, self.last_observed_mat
+        moved = (0.0, 0.0, 0.0) if prev is None else tuple(float(v) for v in (pos - prev) * 1000.0)
+        rotated = 0.0 if prev_mat is None else rotation_angle_deg(prev_mat, mat)
+        gap_mm = self.gap_m() * 1000.0
+        return RobotState(
+            tool_pos_mm=(float(pos[0] * 1000), float(pos[1] * 1000), float(pos[2] * 1000)),
+            tool_rpy_deg=tuple(math.degrees(a) for a in mat_to_rpy(mat)),  # type: ignore[arg-type]
+            gripper_width_mm=gap_mm,
+            gripper_closed=float(np.mean(self.data.ctrl[self.grip_act])) * 2000.0 < gap_mm - 1.0 or gap_mm < 2.0,
+            holding=self.holding() is not None,
+            joints_deg=tuple(float(v) for v in np.degrees(self.q())),
+            moved_mm=moved,  # type: ignore[arg-type]
+            rotated_deg=rotated,
+            clearance_mm=float(pos[2] * 1000.0),
+            fault=fault,
+        )
+
+    def segmentation(self, camera: str, size: tuple[int, int]) -> NDArray[np.int32]:
+        """Per-pixel index into `item_names` (-1: not a scene item; -2: the robot; -3: the table)."""
+        geoms = self.rig.segmentation(self.data, camera, size)
+        labels = np.full(geoms.shape, -1, dtype=np.int32)
+        valid = geoms >= 0
+        g = geoms[valid]
+        lab = self.geom_item[g].astype(np.int32)
+        lab[(lab < 0) & self.robot_geom[g]] = -2
+        lab[g == self.scene.table_geom] = -3
+        labels[valid] = lab
+        return labels
+
+    def mark_observed(self) -> None:
+        self.last_observed_tcp, self.last_observed_mat = self.tcp()
+
+
+def rotation_angle_deg(a: NDArray[np.float64], b: NDArray[np.float64]) -> float:
+    """The angle of the rotation taking orientation a to b."""
+    c = (float(np.trace(a.T @ b)) - 1.0) / 2.0
+    return math.degrees(math.acos(max(-1.0, min(1.0, c))))

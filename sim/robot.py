@@ -1,0 +1,222 @@
+"""SimRobot: the harness Robot protocol over a MuJoCo scene, run by one stepping thread.
+
+The stepping thread owns MjModel/MjData and the renderers (GL contexts are thread-bound). Other
+threads submit work through a queue and wait for its result; the thread publishes the latest
+state and observation into lock-protected slots. Clocks: "paused" (physics advances only while
+a step executes) and "realtime" (a background loop advances physics at wall-clock rate, 20 Hz,
+while idle, and steps are paced to wall-clock time).
+"""
+
+from __future__ import annotations
+
+import queue
+import threading
+import time
+from collections.abc import Callable, Sequence
+from concurrent.futures import Future
+from typing import Literal, TypeVar
+
+import numpy as np
+from numpy.typing import NDArray
+
+from harness.robot import ActionOutcome, CancelToken, RobotStep
+from harness.state import CameraFrame, CameraModel, Observation, RobotState
+from sim.armsim import CONTROL_DT, ArmSim
+from sim.cameras import CAMERA_NAMES, DEFAULT_SIZE, camera_model
+from sim.errors import SimClosed, UnknownObject
+from sim.motion import MotionExecutor, SpeedLimits
+from sim.scene import Placement, Scene, build_scene
+from sim.world import WorldSnapshot, build_snapshot, set_object_pose
+
+T = TypeVar("T")
+Clock = Literal["paused", "realtime"]
+
+
+class SimRobot:
+    """A simulated xArm6 with gripper and cameras that implements `harness.robot.Robot`."""
+
+    def __init__(
+        self,
+        scene: Scene | Sequence[Placement | tuple[str, str, float, float, float]],
+        *,
+        name: str = "sim-xarm6",
+        clock: Clock = "paused",
+        speeds: SpeedLimits | None = None,
+        image_size: tuple[int, int] = DEFAULT_SIZE,
+        depth: bool = False,
+        cameras: Sequence[str] = CAMERA_NAMES,
+    ) -> None:
+        if clock not in ("paused", "realtime"):
+            raise ValueError(f"clock must be 'paused' or 'realtime', not {clock!r}")
+        self.name = name
+        self.clock: Clock = clock
+        self.scene = scene if isinstance(scene, Scene) else build_scene(list(scene))
+        self.speeds = speeds or SpeedLimits()
+        self.image_size = image_size
+        self.depth = depth
+        self.camera_names = tuple(cameras)
+        self._halt = threading.Event()
+        self._stop = threading.Event()
+        self._jobs: queue.Queue[tuple[Callable[[ArmSim], object], Future[object]] | None] = queue.Queue()
+        self._lock = threading.Lock()
+        self._state: RobotState | None = None
+        self._obs: Observation | None = None
+        self._cams: list[CameraModel] = []
+        self._t_sim = 0.0
+        self._error: BaseException | None = None
+        ready: Future[None] = Future()
+        self._thread = threading.Thread(target=self._main, args=(ready,), name=f"{name}-sim", daemon=True)
+        self._thread.start()
+        ready.result(timeout=60)
+
+    # ---- the stepping thread -----------------------------------------------------------------
+    def _main(self, ready: Future[None]) -> None:
+        try:
+            self._sim = ArmSim(self.scene)
+            self._exec = MotionExecutor(self._sim, self.speeds, self._halt)
+            if self.clock == "realtime":
+                self._sim.pace = self._pace
+            self._next_tick = time.monotonic()
+            self._publish()
+        except BaseException as exc:  # noqa: BLE001 - handed to the constructor
+            ready.set_exception(exc)
+            return
+        ready.set_result(None)
+        try:
+            while not self._stop.is_set():
+                timeout = None if self.clock == "paused" else max(0.0, self._next_tick - time.monotonic())
+                try:
+                    job = self._jobs.get(timeout=timeout)
+                except queue.Empty:
+                    self._pace()
+                    self._sim.physics_step()
+                    self._publish()
+                    continue
+                if job is None:
+                    break
+                fn, fut = job
+                if not fut.set_running_or_notify_cancel():
+                    continue
+                try:
+                    fut.set_result(fn(self._sim))
+                except BaseException as exc:  # noqa: BLE001 - returned to the caller
+                    fut.set_exception(exc)
+                self._publish()
+        except BaseException as exc:  # noqa: BLE001 - the thread died; callers get SimClosed
+            self._error = exc
+        finally:
+            self._sim.rig.close()
+            self._fail_pending()
+
+    def _pace(self) -> None:
+        now = time.monotonic()
+        if self._next_tick > now:
+            time.sleep(self._next_tick - now)
+        self._next_tick = max(self._next_tick, time.monotonic() - CONTROL_DT) + CONTROL_DT
+
+    def _publish(self) -> None:
+        state = self._sim.robot_state()
+        with self._lock:
+            self._state = state
+            self._t_sim = float(self._sim.data.time)
+
+    def _fail_pending(self) -> None:
+        while True:
+            try:
+                job = self._jobs.get_nowait()
+            except queue.Empty:
+                return
+            if job is not None:
+                job[1].set_exception(SimClosed(f"{self.name}: simulation thread stopped"))
+
+    def _render(self, sim: ArmSim) -> Observation:
+        t_sim, t_wall = float(sim.data.time), time.time()
+        frames: dict[str, CameraFrame] = {}
+        cams = []
+        for cam in self.camera_names:
+            model = camera_model(sim.model, sim.data, cam, self.image_size)
+            cams.append(model)
+            rgb = sim.rig.rgb(sim.data, cam, self.image_size)
+            depth = sim.rig.depth(sim.data, cam, self.image_size) if self.depth else None
+            frames[cam] = CameraFrame(camera=model, rgb=rgb, t_sim=t_sim, t_wall=t_wall, depth=depth)
+        state = sim.robot_state()
+        sim.mark_observed()
+        obs = Observation(frames=frames, state=state, t_wall=t_wall, t_sim=t_sim)
+        with self._lock:
+            self._obs, self._cams = obs, cams
+        return obs
+
+    # ---- public API --------------------------------------------------------------------------
+    def run_on_sim_thread(self, fn: Callable[[ArmSim], T], timeout: float | None = 120.0) -> T:
+        """Run `fn(sim)` on the stepping thread and return its result (its exception re-raised)."""
+        if threading.current_thread() is self._thread:
+            return fn(self._sim)
+        if self._stop.is_set() or not self._thread.is_alive():
+            raise SimClosed(f"{self.name}: simulation is closed" + (f" ({self._error!r})" if self._error else ""))
+        fut: Future[object] = Future()
+        self._jobs.put((fn, fut))  # type: ignore[arg-type]
+        return fut.result(timeout=timeout)  # type: ignore[return-value]
+
+    def observe(self) -> Observation:
+        return self.run_on_sim_thread(self._render)
+
+    def latest_observation(self) -> Observation | None:
+        """The last published observation, without rendering (for monitors and dashboards)."""
+        with self._lock:
+            return self._obs
+
+    def state(self) -> RobotState:
+        with self._lock:
+            assert self._state is not None
+            return self._state
+
+    def sim_time(self) -> float:
+        with self._lock:
+            return self._t_sim
+
+    def execute(self, step: RobotStep, cancel: CancelToken) -> ActionOutcome:
+        self._halt.clear()
+        return self.run_on_sim_thread(lambda sim: self._exec.execute(step, cancel), timeout=None)
+
+    def halt(self) -> None:
+        """Freeze the arm at once: the running step stops at its next control period."""
+        self._halt.set()
+        if self._thread.is_alive() and threading.current_thread() is not self._thread:
+            self._jobs.put((lambda sim: sim.freeze(), Future()))
+
+    def cameras(self) -> list[CameraModel]:
+        with self._lock:
+            if self._cams:
+                return list(self._cams)
+        return self.run_on_sim_thread(
+            lambda sim: [camera_model(sim.model, sim.data, c, self.image_size) for c in self.camera_names])
+
+    def segmentation(self, camera: str) -> tuple[NDArray[np.int32], tuple[str, ...]]:
+        """A segmentation render of `camera`: per-pixel index into the returned names (-1: none,
+        -2: robot, -3: table), at the observation image size. Privileged (oracle/tasks)."""
+        return self.run_on_sim_thread(lambda sim: (sim.segmentation(camera, self.image_size), sim.item_names))
+
+    def snapshot(self) -> WorldSnapshot:
+        """Privileged world state for tasks and the oracle (read-only)."""
+        return self.run_on_sim_thread(build_snapshot)
+
+    def set_object_pose(self, name: str, x_mm: float, y_mm: float, z_mm: float | None = None,
+                        yaw_deg: float | None = None) -> None:
+        """Environment intervention (tasks only): teleport a scene item; the oracle never calls it."""
+        if name not in self.scene.items:
+            raise UnknownObject(f"unknown scene object {name!r}; valid: {', '.join(sorted(self.scene.items))}")
+        self.run_on_sim_thread(lambda sim: set_object_pose(sim, name, x_mm, y_mm, z_mm, yaw_deg))
+
+    def close(self) -> None:
+        if self._stop.is_set():
+            return
+        self._halt.set()
+        self._stop.set()
+        self._jobs.put(None)
+        self._thread.join(timeout=10)
+
+    def __enter__(self) -> SimRobot:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
