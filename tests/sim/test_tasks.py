@@ -1,0 +1,49 @@
+"""Every registered task: layouts are seeded and valid, and the oracle solves seeds 0-4 via the CLI."""
+
+from __future__ import annotations
+
+import json
+import math
+
+import pytest
+
+from server.cli import main
+from sim.catalog import get_entry
+from sim.tasks import TASKS, get_task, list_tasks
+from sim.tasks.layout import footprint_radius_mm
+
+TASK_IDS = sorted(TASKS)
+
+
+def test_registry_has_at_least_six_pick_and_place_tasks() -> None:
+    assert len(list_tasks("pick_place")) >= 6
+    for t in list_tasks():
+        assert get_entry(t.target).kind == "object" and get_entry(t.receiver).kind == "receiver"
+
+
+@pytest.mark.parametrize("task_id", TASK_IDS)
+def test_layouts_are_reproducible_and_do_not_overlap(task_id: str) -> None:
+    task = get_task(task_id)
+    for seed in range(5):
+        a, b = task.layout(seed), task.layout(seed)
+        assert a == b
+        for i, p in enumerate(a):
+            for q in a[i + 1:]:
+                gap = math.hypot(p.x_mm - q.x_mm, p.y_mm - q.y_mm)
+                assert gap > footprint_radius_mm(p.catalog) + footprint_radius_mm(q.catalog)
+    assert task.layout(0) != task.layout(1)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("task_id", TASK_IDS)
+def test_oracle_run_succeeds_on_seeds_0_to_4(task_id: str, capsys: pytest.CaptureFixture[str]) -> None:
+    for seed in range(5):
+        assert main(["run", task_id, "--backend", "oracle", "--seed", str(seed), "--json"]) == 0
+        out = capsys.readouterr().out.strip().splitlines()
+        summary = json.loads(out[-1])
+        for key in ("task", "seed", "success", "wall_time_s", "sim_time_s", "cycles", "vlm_calls", "failure"):
+            assert key in summary
+        assert summary["task"] == task_id and summary["seed"] == seed
+        assert summary["oracle"] is True and summary["backend"] == "oracle"
+        assert summary["success"] is True, f"{task_id} seed {seed}: {summary}"
+        assert summary["failure"] is None
