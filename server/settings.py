@@ -1,0 +1,47 @@
+"""The service's one settings object: flags and `MOTORMIND_*` environment variables."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from pydantic import Field, SecretStr, field_validator
+from pydantic_settings import BaseSettings, SettingsConfigDict
+
+LOOPBACK_HOSTS = ("127.0.0.1", "localhost", "::1")
+
+
+class Settings(BaseSettings):
+    """Everything `motormind serve` can be told; each field reads `MOTORMIND_<NAME>`."""
+
+    model_config = SettingsConfigDict(env_prefix="MOTORMIND_", extra="ignore", validate_default=True)
+
+    host: str = Field(default="127.0.0.1", description="address the API binds to")
+    port: int = Field(default=8000, ge=0, le=65535, description="API port (0: pick a free one)")
+    dashboard_port: int = Field(default=8080, ge=0, le=65535, description="viser dashboard port (loopback only)")
+    data_dir: Path = Field(default=Path(".motormind"), description="where the SQLite database and logs live")
+    db: str | None = Field(default=None, description="SQLAlchemy URL; default: SQLite (WAL) in data_dir")
+    operator_token: SecretStr | None = Field(default=None, description="bearer token with full control")
+    viewer_token: SecretStr | None = Field(default=None, description="bearer token that may read and stop")
+    allowed_origins: list[str] = Field(default_factory=list, description="extra WebSocket Origins accepted")
+    max_concurrency: int = Field(default=2, ge=0, le=64, description="episodes run at once (0: queue only)")
+    max_body_bytes: int = Field(default=64 * 1024, ge=1024, description="largest accepted request body")
+    ws_max_pending: int = Field(default=2000, ge=1, description="undelivered events before a client is closed")
+    frame_min_interval_s: float = Field(default=0.5, ge=0, description="stored keyframes per camera at most this often")
+    dashboard: bool = Field(default=True, description="start the viser dashboard beside the API")
+
+    @field_validator("operator_token", "viewer_token")
+    @classmethod
+    def _empty_is_none(cls, v: SecretStr | None) -> SecretStr | None:
+        return None if v is None or not v.get_secret_value() else v
+
+    @property
+    def db_url(self) -> str:
+        return self.db or f"sqlite:///{(self.data_dir / 'motormind.db').resolve()}"
+
+    @property
+    def auth_enabled(self) -> bool:
+        return self.operator_token is not None or self.viewer_token is not None
+
+    @property
+    def loopback(self) -> bool:
+        return self.host in LOOPBACK_HOSTS

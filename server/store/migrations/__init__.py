@@ -1,0 +1,1 @@
+"""Alembic migrations for the MotorMind store (configured in code by `server.store.db`)."""

@@ -1,0 +1,232 @@
+"""The store's operations, one short transaction each; safe to call from any thread."""
+
+from __future__ import annotations
+
+import time
+import uuid
+from collections.abc import Iterable, Sequence
+from typing import Any
+
+from sqlalchemy import Engine, func, insert, select, update
+from sqlalchemy.exc import IntegrityError
+from sqlalchemy.orm import Session, sessionmaker
+
+from server.store.models import EpisodeRow, EventRow, FrameRow, JobRow
+
+TERMINAL_EPISODE = ("finished", "stopped", "failed", "interrupted")
+ACTIVE_JOB = ("queued", "running")
+
+
+def new_id() -> str:
+    return uuid.uuid4().hex[:16]
+
+
+class Store:
+    def __init__(self, engine: Engine) -> None:
+        self.engine = engine
+        self._session = sessionmaker(engine, expire_on_commit=False)
+
+    def session(self) -> Session:
+        return self._session()
+
+    # ---- jobs ---------------------------------------------------------------------------
+    def create_job(self, spec: dict[str, Any], episodes: Sequence[tuple[str, int, str]],
+                   idempotency_key: str | None, request_hash: str) -> tuple[JobRow, bool]:
+        """Insert a job and its queued episodes; with a known key return the existing job instead."""
+        if idempotency_key is not None:
+            existing = self.job_by_key(idempotency_key)
+            if existing is not None:
+                return existing, False
+        now = time.time()
+        job = JobRow(id=new_id(), created_at=now, updated_at=now, status="queued", spec=spec,
+                     idempotency_key=idempotency_key, request_hash=request_hash)
+        try:
+            with self.session() as s, s.begin():
+                s.add(job)
+                s.flush()
+                for i, (task, seed, instruction) in enumerate(episodes):
+                    s.add(EpisodeRow(id=new_id(), job_id=job.id, idx=i, attempt=0, task=task, seed=seed,
+                                     instruction=instruction, status="queued", failure_detail="",
+                                     created_at=now, last_seq=-1))
+        except IntegrityError:
+            if idempotency_key is None:
+                raise
+            existing = self.job_by_key(idempotency_key)  # lost a race with the same key
+            if existing is None:
+                raise
+            return existing, False
+        return job, True
+
+    def job_by_key(self, key: str) -> JobRow | None:
+        with self.session() as s:
+            return s.scalars(select(JobRow).where(JobRow.idempotency_key == key)).first()
+
+    def get_job(self, job_id: str) -> JobRow | None:
+        with self.session() as s:
+            return s.get(JobRow, job_id)
+
+    def list_jobs(self, status: str | None, limit: int, offset: int) -> list[JobRow]:
+        with self.session() as s:
+            q = select(JobRow).order_by(JobRow.created_at.desc(), JobRow.id)
+            if status:
+                q = q.where(JobRow.status == status)
+            return list(s.scalars(q.limit(limit).offset(offset)))
+
+    def job_counts(self, job_ids: Iterable[str]) -> dict[str, dict[str, int]]:
+        """Per job: episodes by status, plus `success` (episodes judged successful)."""
+        ids = list(job_ids)
+        out: dict[str, dict[str, int]] = {j: {} for j in ids}
+        if not ids:
+            return out
+        with self.session() as s:
+            rows = s.execute(select(EpisodeRow.job_id, EpisodeRow.status, EpisodeRow.success, func.count())
+                             .where(EpisodeRow.job_id.in_(ids))
+                             .group_by(EpisodeRow.job_id, EpisodeRow.status, EpisodeRow.success))
+            for job_id, status, success, n in rows:
+                counts = out[job_id]
+                counts[status] = counts.get(status, 0) + n
+                if success:
+                    counts["success"] = counts.get("success", 0) + n
+        return out
+
+    def set_job_status(self, job_id: str, status: str) -> None:
+        with self.session() as s, s.begin():
+            s.execute(update(JobRow).where(JobRow.id == job_id).values(status=status, updated_at=time.time()))
+
+    def refresh_job(self, job_id: str) -> str:
+        """Derive an active job's status from its episodes; cancelled/interrupted jobs keep theirs."""
+        with self.session() as s, s.begin():
+            job = s.get(JobRow, job_id)
+            if job is None:
+                return "missing"
+            if job.status not in ACTIVE_JOB:
+                return job.status
+            statuses = list(s.scalars(select(EpisodeRow.status).where(EpisodeRow.job_id == job_id)))
+            if all(st in TERMINAL_EPISODE for st in statuses):
+                status = "finished"
+            elif any(st != "queued" for st in statuses):
+                status = "running"
+            else:
+                status = "queued"
+            if status != job.status:
+                job.status, job.updated_at = status, time.time()
+            return status
+
+    # ---- episodes -----------------------------------------------------------------------
+    def get_episode(self, episode_id: str) -> EpisodeRow | None:
+        with self.session() as s:
+            return s.get(EpisodeRow, episode_id)
+
+    def list_episodes(self, job: str | None = None, task: str | None = None, status: str | None = None,
+                      limit: int = 100, offset: int = 0) -> list[EpisodeRow]:
+        with self.session() as s:
+            q = select(EpisodeRow).order_by(EpisodeRow.created_at, EpisodeRow.job_id, EpisodeRow.idx,
+                                            EpisodeRow.attempt)
+            if job:
+                q = q.where(EpisodeRow.job_id == job)
+            if task:
+                q = q.where(EpisodeRow.task == task)
+            if status:
+                q = q.where(EpisodeRow.status == status)
+            return list(s.scalars(q.limit(limit).offset(offset)))
+
+    def next_queued(self, limit: int) -> list[EpisodeRow]:
+        """Queued episodes of active jobs, oldest job first, in batch order."""
+        with self.session() as s:
+            q = (select(EpisodeRow).join(JobRow, JobRow.id == EpisodeRow.job_id)
+                 .where(EpisodeRow.status == "queued", JobRow.status.in_(ACTIVE_JOB))
+                 .order_by(JobRow.created_at, JobRow.id, EpisodeRow.idx, EpisodeRow.attempt).limit(limit))
+            return list(s.scalars(q))
+
+    def mark_running(self, episode_id: str, pid: int | None) -> None:
+        with self.session() as s, s.begin():
+            s.execute(update(EpisodeRow).where(EpisodeRow.id == episode_id)
+                      .values(status="running", started_at=time.time(), worker_pid=pid))
+
+    def finish_episode(self, episode_id: str, status: str, success: bool | None, failure: str | None,
+                       detail: str = "", summary: dict[str, Any] | None = None) -> str | None:
+        """Record an episode's end (once); returns its job id."""
+        with self.session() as s, s.begin():
+            ep = s.get(EpisodeRow, episode_id)
+            if ep is None or ep.status in TERMINAL_EPISODE:
+                return None
+            ep.status, ep.success, ep.failure, ep.failure_detail = status, success, failure, detail
+            ep.summary, ep.ended_at = summary, time.time()
+            return ep.job_id
+
+    def recover_after_restart(self) -> tuple[int, int]:
+        """Running episodes become interrupted; active jobs wait for an operator's resume."""
+        now = time.time()
+        with self.session() as s, s.begin():
+            eps = s.execute(update(EpisodeRow).where(EpisodeRow.status == "running").values(
+                status="interrupted", failure="server_restart", ended_at=now,
+                failure_detail="the server stopped while this episode ran; it is not re-run automatically"))
+            jobs = s.execute(update(JobRow).where(JobRow.status.in_(ACTIVE_JOB))
+                             .values(status="interrupted", updated_at=now))
+            return eps.rowcount, jobs.rowcount  # type: ignore[attr-defined]
+
+    def cancel_job(self, job_id: str) -> list[str]:
+        """Cancel a job: its queued episodes are stopped unrun; returns the running episode ids."""
+        now = time.time()
+        with self.session() as s, s.begin():
+            s.execute(update(JobRow).where(JobRow.id == job_id).values(status="cancelled", updated_at=now))
+            s.execute(update(EpisodeRow).where(EpisodeRow.job_id == job_id, EpisodeRow.status == "queued").values(
+                status="stopped", failure="job_cancelled", failure_detail="the job was cancelled before it ran",
+                ended_at=now))
+            return list(s.scalars(select(EpisodeRow.id).where(EpisodeRow.job_id == job_id,
+                                                              EpisodeRow.status == "running")))
+
+    def resume_job(self, job_id: str, rerun_interrupted: bool) -> int:
+        """Queue a cancelled or interrupted job's unrun episodes again; returns how many are queued."""
+        now = time.time()
+        with self.session() as s, s.begin():
+            s.execute(update(EpisodeRow).where(
+                EpisodeRow.job_id == job_id, EpisodeRow.failure == "job_cancelled", EpisodeRow.started_at.is_(None)
+            ).values(status="queued", failure=None, failure_detail="", ended_at=None))
+            if rerun_interrupted:
+                for ep in s.scalars(select(EpisodeRow).where(EpisodeRow.job_id == job_id,
+                                                             EpisodeRow.status == "interrupted")).all():
+                    newer = s.scalar(select(func.count()).where(EpisodeRow.job_id == job_id, EpisodeRow.idx == ep.idx,
+                                                                EpisodeRow.attempt > ep.attempt))
+                    if not newer:
+                        s.add(EpisodeRow(id=new_id(), job_id=job_id, idx=ep.idx, attempt=ep.attempt + 1, task=ep.task,
+                                         seed=ep.seed, instruction=ep.instruction, status="queued",
+                                         failure_detail="", created_at=now, last_seq=-1))
+            s.execute(update(JobRow).where(JobRow.id == job_id).values(status="queued", updated_at=now))
+            s.flush()
+            return s.scalar(select(func.count()).where(EpisodeRow.job_id == job_id,
+                                                       EpisodeRow.status == "queued")) or 0
+
+    # ---- events and frames --------------------------------------------------------------
+    def add_events(self, events: Sequence[dict[str, Any]]) -> None:
+        if not events:
+            return
+        last: dict[str, int] = {}
+        for e in events:
+            last[e["episode_id"]] = max(last.get(e["episode_id"], -1), e["seq"])
+        with self.session() as s, s.begin():
+            s.execute(insert(EventRow), [dict(e) for e in events])
+            for ep_id, seq in last.items():
+                s.execute(update(EpisodeRow).where(EpisodeRow.id == ep_id, EpisodeRow.last_seq < seq)
+                          .values(last_seq=seq))
+
+    def events(self, episode_id: str, since: int = 0, limit: int = 1000) -> list[EventRow]:
+        with self.session() as s:
+            q = (select(EventRow).where(EventRow.episode_id == episode_id, EventRow.seq >= since)
+                 .order_by(EventRow.seq).limit(limit))
+            return list(s.scalars(q))
+
+    def count_events(self, episode_id: str) -> int:
+        with self.session() as s:
+            return s.scalar(select(func.count()).where(EventRow.episode_id == episode_id)) or 0
+
+    def add_frame(self, episode_id: str, seq: int, camera: str, t_sim: float, jpeg: bytes) -> None:
+        with self.session() as s, s.begin():
+            s.add(FrameRow(episode_id=episode_id, seq=seq, camera=camera, t_sim=t_sim, jpeg=jpeg))
+
+    def frame(self, episode_id: str, seq: int, camera: str | None) -> FrameRow | None:
+        with self.session() as s:
+            q = select(FrameRow).where(FrameRow.episode_id == episode_id, FrameRow.seq == seq)
+            if camera:
+                q = q.where(FrameRow.camera == camera)
+            return s.scalars(q.order_by(FrameRow.camera).limit(1)).first()
