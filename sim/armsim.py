@@ -52,6 +52,7 @@ class ArmSim:
         self.ik = DiffIK()
         self.rig = CameraRig(self.model)
         self.pace: Callable[[], None] = lambda: None  # realtime mode sleeps here once per control step
+        self.after_tick: Callable[[], None] = lambda: None  # the robot publishes its state here
         self.last_observed_tcp: NDArray[np.float64] | None = None
         self.last_observed_mat: NDArray[np.float64] | None = None
         self.reset_home()

@@ -90,7 +90,9 @@ class MotionExecutor:
 
     def _tick(self) -> bool:
         self.sim.pace()
-        return self.sim.physics_step()
+        touched = self.sim.physics_step()
+        self.sim.after_tick()
+        return touched
 
     def _cartesian(self, step: TranslateStep | RotateStep, cancel: CancelToken) -> tuple[str, str, bool]:
         sim, sp = self.sim, self.speeds
@@ -110,6 +112,9 @@ class MotionExecutor:
             duration = abs(step.angle_deg) / speed_deg
             delta = np.zeros(3)
         n = max(1, math.ceil(duration / CONTROL_DT))
+        leaving = sim.robot_env_contact()  # already on the table: allowed only to move off it
+        if leaving and delta[2] < 0.0:
+            return "blocked", "the robot is on the table and cannot move further down", True
         q_cmd = sim.q()
         goal_p, goal_r = p0, r0
         for i in range(1, n + 2 + round(SETTLE_S / CONTROL_DT)):
@@ -125,7 +130,8 @@ class MotionExecutor:
             if reason is not None:
                 sim.freeze()
                 return "cancelled", reason, False
-            if touched:
+            leaving = leaving and touched
+            if touched and not leaving:
                 sim.freeze()
                 return "blocked", "the robot touched the table", True
             if isinstance(step, TranslateStep) and step.stop_on_contact and sim.robot_object_contacts():

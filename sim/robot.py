@@ -76,6 +76,7 @@ class SimRobot:
             self._exec = MotionExecutor(self._sim, self.speeds, self._halt)
             if self.clock == "realtime":
                 self._sim.pace = self._pace
+            self._sim.after_tick = self._publish
             self._next_tick = time.monotonic()
             self._publish()
         except BaseException as exc:  # noqa: BLE001 - handed to the constructor

@@ -1,0 +1,78 @@
+"""Physical grasps: friction only. Pick, lift, hold, carry, and release into a receiver."""
+
+from __future__ import annotations
+
+from collections.abc import Iterator
+
+import pytest
+
+from harness.robot import CancelToken, GripperStep, TranslateStep, WaitStep
+from sim.robot import SimRobot
+from sim.scene import Placement
+
+HOME_TCP = (472.0, 0.0, 360.0)
+
+
+@pytest.fixture()
+def robot() -> Iterator[SimRobot]:
+    r = SimRobot([
+        Placement("cream_cheese", "cheese", 450, 0, 0),
+        Placement("alphabet_soup", "soup", 420, -150, 0),
+        Placement("basket", "basket", 420, 190, 0),
+    ])
+    yield r
+    r.close()
+
+
+def go(robot: SimRobot, dx: float = 0.0, dy: float = 0.0, dz: float = 0.0, speed: float = 100.0) -> None:
+    out = robot.execute(TranslateStep((dx, dy, dz), speed), CancelToken())
+    assert out.status == "completed", out
+
+
+def pick(robot: SimRobot, name: str) -> float:
+    """Grasp `name` from above; returns its z before lifting (mm)."""
+    snap = robot.snapshot()
+    o = snap.obj(name)
+    x, y, z = snap.tcp_pos_mm
+    grasp_z = o.position_mm[2] + min(2 * o.half_extents_mm[2] - 15.0, 25.0)
+    go(robot, o.position_mm[0] - x, o.position_mm[1] - y, 0.0)
+    assert robot.execute(GripperStep(86.0), CancelToken()).status == "completed"
+    go(robot, dz=grasp_z - z)
+    out = robot.execute(GripperStep(0.0), CancelToken())
+    assert out.status == "completed" and out.holding, out
+    assert abs(out.gripper_width_mm - 2 * o.half_extents_mm[1]) < 3.0, out
+    return o.position_mm[2]
+
+
+@pytest.mark.parametrize("name", ["cheese", "soup"])
+def test_pick_lift_hold_carry(robot: SimRobot, name: str) -> None:
+    z0 = pick(robot, name)
+    go(robot, dz=100.0)
+    snap = robot.snapshot()
+    assert snap.obj(name).position_mm[2] - z0 > 80.0
+    assert snap.holding == name and snap.obj(name).touches_left_pad and snap.obj(name).touches_right_pad
+    assert robot.execute(WaitStep(2.0), CancelToken()).holding
+    z_held = robot.snapshot().obj(name).position_mm[2]
+    assert abs(z_held - snap.obj(name).position_mm[2]) < 3.0  # no slip while holding
+    y0 = robot.snapshot().obj(name).position_mm[1]
+    go(robot, dy=150.0 if name == "soup" else -150.0)
+    after = robot.snapshot()
+    assert after.holding == name
+    assert abs(abs(after.obj(name).position_mm[1] - y0) - 150.0) < 5.0
+    assert robot.state().holding
+
+
+def test_release_into_basket(robot: SimRobot) -> None:
+    pick(robot, "cheese")
+    go(robot, dz=100.0)
+    snap = robot.snapshot()
+    b = snap.obj("basket")
+    x, y, _ = snap.tcp_pos_mm
+    go(robot, b.position_mm[0] - x, b.position_mm[1] - y, 0.0)
+    out = robot.execute(GripperStep(86.0), CancelToken())
+    assert out.status == "completed" and not out.holding
+    robot.execute(WaitStep(1.0), CancelToken())
+    final = robot.snapshot()
+    assert final.is_inside("cheese", "basket"), final.obj("cheese")
+    assert final.obj("cheese").at_rest and "basket" in final.obj("cheese").contacts
+    assert not final.is_inside("soup", "basket")
