@@ -31,6 +31,10 @@ def build_parser() -> argparse.ArgumentParser:
 
     run = sub.add_parser("run", help="run one episode headless and print a summary")
     add_run_arguments(run)
+
+    from server.commands.serve import add_serve_commands
+
+    add_serve_commands(sub)
     return parser
 
 
@@ -54,6 +58,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         args = build_parser().parse_args(argv)
         if args.command == "tasks":
             return cmd_tasks(args)
+        handler = getattr(args, "handler", None)
+        if handler is not None:
+            return int(handler(args))
         from server.commands.run import cmd_run
 
         return cmd_run(args)

@@ -1,0 +1,97 @@
+"""`motormind serve` (the API, job runner and dashboard) and `motormind db upgrade`."""
+
+from __future__ import annotations
+
+import argparse
+import importlib.util
+import sys
+from pathlib import Path
+from typing import Any
+
+from server.settings import Settings
+
+
+def add_serve_commands(sub: Any) -> None:
+    serve = sub.add_parser("serve", help="run the API server, job runner and dashboard")
+    serve.add_argument("--host", help="bind address (default 127.0.0.1; loopback only without tokens)")
+    serve.add_argument("--port", type=int, help="API port (default 8000)")
+    serve.add_argument("--dashboard-port", type=int, help="viser dashboard port, loopback (default 8080)")
+    serve.add_argument("--data-dir", type=Path, help="data directory (default ./.motormind)")
+    serve.add_argument("--db", help="database URL (default: SQLite in the data directory)")
+    serve.add_argument("--max-concurrency", type=int, help="episodes run at once (default 2; 0: queue only)")
+    serve.add_argument("--log-level", default="info", choices=("critical", "error", "warning", "info", "debug"))
+    serve.set_defaults(handler=cmd_serve)
+
+    db = sub.add_parser("db", help="database maintenance")
+    db_sub = db.add_subparsers(dest="db_command", required=True, parser_class=type(db))
+    up = db_sub.add_parser("upgrade", help="migrate the database to the latest schema")
+    up.add_argument("--data-dir", type=Path, help="data directory (default ./.motormind)")
+    up.add_argument("--db", help="database URL (default: SQLite in the data directory)")
+    up.set_defaults(handler=cmd_db_upgrade)
+
+
+def settings_from(args: argparse.Namespace) -> Settings:
+    from pydantic import ValidationError
+
+    from server.cli import CLIError
+
+    keys = ("host", "port", "dashboard_port", "data_dir", "db", "max_concurrency")
+    overrides = {k: getattr(args, k) for k in keys if getattr(args, k, None) is not None}
+    try:
+        return Settings(**overrides)
+    except ValidationError as err:
+        first = err.errors()[0]
+        raise CLIError(f"--{'-'.join(str(p) for p in first['loc']).replace('_', '-')}: {first['msg']}") from None
+
+
+def upgrade_hint(settings: Settings) -> str:
+    if settings.db:
+        return f"motormind db upgrade --db '{settings.db}'"
+    return f"motormind db upgrade --data-dir '{settings.data_dir}'"
+
+
+def cmd_db_upgrade(args: argparse.Namespace) -> int:
+    from server.store import head_revision, make_engine, upgrade
+
+    settings = settings_from(args)
+    engine = make_engine(settings.db_url)
+    upgrade(engine)
+    print(f"database {engine.url.render_as_string(hide_password=True)} is at revision {head_revision()}")
+    engine.dispose()
+    return 0
+
+
+def cmd_serve(args: argparse.Namespace) -> int:
+    import uvicorn
+
+    from server.app import create_app
+    from server.cli import CLIError
+    from server.errors import SchemaOutdated
+    from server.store import make_engine, prepare
+
+    settings = settings_from(args)
+    if not settings.auth_enabled and not settings.loopback:
+        print(f"motormind: no MOTORMIND_OPERATOR_TOKEN or MOTORMIND_VIEWER_TOKEN set: binding to 127.0.0.1, "
+              f"not {settings.host}", file=sys.stderr)
+        settings = settings.model_copy(update={"host": "127.0.0.1"})
+    engine = make_engine(settings.db_url)
+    store_url = engine.url.render_as_string(hide_password=True)
+    try:
+        prepare(engine, upgrade_hint(settings))
+    except SchemaOutdated as err:
+        raise CLIError(str(err)) from None
+    finally:
+        engine.dispose()
+    auth = "tokens required" if settings.auth_enabled else "no tokens set, loopback only"
+    print(f"motormind: API on http://{settings.host}:{settings.port} (docs at /docs), auth: {auth}, "
+          f"store: {store_url}", file=sys.stderr)
+    if importlib.util.find_spec("web.dashboard") is None:
+        print("motormind: dashboard not available in this build (web.dashboard missing)", file=sys.stderr)
+    config = uvicorn.Config(create_app(settings), host=settings.host, port=settings.port, log_level=args.log_level,
+                            ws_max_size=1 << 20, timeout_graceful_shutdown=10)
+    server = uvicorn.Server(config)
+    try:
+        server.run()
+    except OSError as err:
+        raise CLIError(f"cannot serve on {settings.host}:{settings.port}: {err}") from None
+    return 0 if server.started or not server.should_exit else 1

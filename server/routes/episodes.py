@@ -1,0 +1,91 @@
+"""/episodes: list, inspect, events, keyframes, and operator commands."""
+
+from __future__ import annotations
+
+from typing import Annotated
+
+from fastapi import APIRouter, Depends, Path, Query, Response
+from starlette.concurrency import run_in_threadpool
+
+from server.auth import Role, operator, viewer
+from server.errors import NotFound
+from server.routes.deps import CONFLICT, ERRORS, NOT_FOUND, EpisodeId, service
+from server.schemas import (
+    ID_PATTERN,
+    MAX_SEED,
+    NAME_PATTERN,
+    CommandOut,
+    EpisodeOut,
+    EpisodeStatus,
+    EventsPage,
+    PromptIn,
+)
+from server.service import Service
+
+router = APIRouter(prefix="/episodes", tags=["episodes"])
+Svc = Annotated[Service, Depends(service)]
+Seq = Annotated[int, Query(ge=0, le=MAX_SEED)]
+
+
+@router.get("", response_model=list[EpisodeOut], responses=ERRORS)
+def list_episodes(svc: Svc, _: Annotated[Role, Depends(viewer)],
+                  job: Annotated[str | None, Query(pattern=ID_PATTERN)] = None,
+                  task: Annotated[str | None, Query(pattern=NAME_PATTERN)] = None,
+                  status: EpisodeStatus | None = None, limit: Annotated[int, Query(ge=1, le=1000)] = 100,
+                  offset: Annotated[int, Query(ge=0, le=MAX_SEED)] = 0) -> list[EpisodeOut]:
+    """Episodes in submission order, filtered by job, task and status."""
+    return [svc.episode_out(r) for r in svc.store.list_episodes(job, task, status, limit, offset)]
+
+
+@router.get("/{episode_id}", response_model=EpisodeOut, responses={**ERRORS, **NOT_FOUND})
+def get_episode(svc: Svc, _: Annotated[Role, Depends(viewer)], episode_id: EpisodeId) -> EpisodeOut:
+    """Status, the predicate's `success`, metrics and failure."""
+    return svc.episode_out(svc.episode_row(episode_id))
+
+
+@router.get("/{episode_id}/events", response_model=EventsPage, responses={**ERRORS, **NOT_FOUND})
+def episode_events(svc: Svc, _: Annotated[Role, Depends(viewer)], episode_id: EpisodeId, since: Seq = 0,
+                   limit: Annotated[int, Query(ge=1, le=5000)] = 1000) -> EventsPage:
+    """Stored events with `seq >= since`, in order; continue with `since=next_since`."""
+    svc.episode_row(episode_id)
+    rows = svc.store.events(episode_id, since, limit + 1)
+    more = len(rows) > limit
+    rows = rows[:limit]
+    events = [{"episode_id": r.episode_id, "seq": r.seq, "t_wall": r.t_wall, "t_sim": r.t_sim, "kind": r.kind,
+               "payload": r.payload} for r in rows]
+    return EventsPage.model_validate({"episode_id": episode_id, "events": events, "more": more,
+                                      "next_since": rows[-1].seq + 1 if rows else since})
+
+
+@router.get("/{episode_id}/frames/{seq}", response_class=Response, responses={
+    **ERRORS, **NOT_FOUND, 200: {"content": {"image/jpeg": {}}, "description": "the JPEG keyframe"}})
+def episode_frame(svc: Svc, _: Annotated[Role, Depends(viewer)], episode_id: EpisodeId,
+                  seq: Annotated[int, Path(ge=0, le=MAX_SEED)],
+                  camera: Annotated[str | None, Query(pattern=NAME_PATTERN)] = None) -> Response:
+    """The stored keyframe of the `frame` event `seq` (keyframes are kept at most every
+    `frame_min_interval_s` per camera, so not every frame event has one)."""
+    row = svc.store.frame(episode_id, seq, camera)
+    if row is None:
+        raise NotFound(f"no stored frame {seq} for episode {episode_id!r}" + (f" camera {camera!r}" if camera else ""))
+    return Response(row.jpeg, media_type="image/jpeg", headers={"X-Camera": row.camera, "X-T-Sim": str(row.t_sim)})
+
+
+@router.post("/{episode_id}/prompt", status_code=202, response_model=CommandOut,
+             responses={**ERRORS, **NOT_FOUND, **CONFLICT})
+async def change_prompt(svc: Svc, _: Annotated[Role, Depends(operator)], episode_id: EpisodeId, body: PromptIn) -> CommandOut:
+    """Give a running episode a new instruction: it replans from the current state."""
+    return CommandOut.model_validate(await run_in_threadpool(svc.command, episode_id, "prompt", body.instruction))
+
+
+@router.post("/{episode_id}/stop", status_code=202, response_model=CommandOut,
+             responses={**ERRORS, **NOT_FOUND, **CONFLICT})
+async def stop_episode(svc: Svc, _: Annotated[Role, Depends(viewer)], episode_id: EpisodeId) -> CommandOut:
+    """Stop at the next action boundary or motion sub-step."""
+    return CommandOut.model_validate(await run_in_threadpool(svc.command, episode_id, "stop", "operator stop"))
+
+
+@router.post("/{episode_id}/estop", status_code=202, response_model=CommandOut,
+             responses={**ERRORS, **NOT_FOUND, **CONFLICT})
+async def estop_episode(svc: Svc, _: Annotated[Role, Depends(viewer)], episode_id: EpisodeId) -> CommandOut:
+    """Emergency stop: halt the robot at once."""
+    return CommandOut.model_validate(await run_in_threadpool(svc.command, episode_id, "estop", ""))

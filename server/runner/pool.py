@@ -1,0 +1,186 @@
+"""The job runner: queued episodes -> worker processes (spawn), within a concurrency limit.
+
+Each worker's single outgoing queue is pumped by a thread into one service-side inbox; the
+persister thread writes events and keyframes to the store and only then publishes them to the
+event bus, so a reader that replays from the store and then follows the bus sees no gap.
+Operator commands go straight down the worker's command pipe; the worker acknowledges each.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import multiprocessing as mp
+import queue
+import signal
+import threading
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from multiprocessing.connection import Connection
+from multiprocessing.process import BaseProcess
+from typing import Any
+
+from server.runner.persist import Persister
+from server.runner.worker import run_worker
+from server.store import EpisodeRow, Store
+
+Publish = Callable[[str, list[dict[str, Any]]], None]
+
+
+@dataclass
+class Worker:
+    episode_id: str
+    job_id: str
+    process: BaseProcess
+    out: Connection
+    cmd: Connection
+    cmd_lock: threading.Lock = field(default_factory=threading.Lock)
+    acks: queue.Queue[dict[str, Any]] = field(default_factory=queue.Queue)
+
+
+def exit_reason(code: int | None) -> str:
+    if code is None:
+        return "worker process vanished"
+    if code < 0:
+        try:
+            name = signal.Signals(-code).name
+        except ValueError:
+            name = "unknown signal"
+        return f"worker process killed by signal {-code} ({name})"
+    return f"worker process exited with code {code} before reporting a result"
+
+
+class JobRunner:
+    def __init__(self, store: Store, publish: Publish, max_concurrency: int, frame_min_interval_s: float = 0.5) -> None:
+        self.store = store
+        self.max_concurrency = max_concurrency
+        self._ctx = mp.get_context("spawn")
+        self._workers: dict[str, Worker] = {}
+        self._lock = threading.Lock()
+        self._wake = threading.Event()
+        self._closing = threading.Event()
+        self._inbox: queue.Queue[tuple[str, str, Any]] = queue.Queue()
+        self.persister = Persister(store, publish, self._inbox, frame_min_interval_s, self._closing, self._finished)
+        self._threads: list[threading.Thread] = []
+
+    # ---- lifecycle ----------------------------------------------------------------------
+    def start(self) -> None:
+        for target, name in ((self._schedule_loop, "runner-scheduler"), (self.persister.run, "runner-persister")):
+            t = threading.Thread(target=target, name=name, daemon=True)
+            t.start()
+            self._threads.append(t)
+
+    def shutdown(self, grace_s: float = 5.0) -> None:
+        """Stop running episodes (marked interrupted), wait for their last events, end the threads."""
+        self._closing.set()
+        self._wake.set()
+        workers = self.running_workers()
+        for w in workers:
+            self._send(w, "stop", "the server is shutting down")
+        deadline = time.monotonic() + grace_s
+        for w in workers:
+            w.process.join(max(0.0, deadline - time.monotonic()))
+            if w.process.is_alive():
+                w.process.kill()
+                w.process.join(2)
+        deadline = time.monotonic() + 5
+        while self.running_workers() and time.monotonic() < deadline:
+            time.sleep(0.02)
+        self.persister.stop()
+        for t in self._threads:
+            t.join(10)
+        self.store.recover_after_restart()
+
+    def wake(self) -> None:
+        self._wake.set()
+
+    def running_workers(self) -> list[Worker]:
+        with self._lock:
+            return list(self._workers.values())
+
+    def worker(self, episode_id: str) -> Worker | None:
+        with self._lock:
+            return self._workers.get(episode_id)
+
+    # ---- operator commands --------------------------------------------------------------
+    def command(self, episode_id: str, kind: str, arg: str = "", timeout_s: float = 1.0) -> dict[str, Any] | None:
+        """Send a command to a running episode; returns the worker's ack, or None if not running here."""
+        w = self.worker(episode_id)
+        if w is None:
+            return None
+        return self._send(w, kind, arg, timeout_s)
+
+    def _send(self, w: Worker, kind: str, arg: str, timeout_s: float = 1.0) -> dict[str, Any]:
+        with w.cmd_lock:
+            while not w.acks.empty():
+                w.acks.get_nowait()
+            try:
+                w.cmd.send((kind, arg, time.time()))
+            except (BrokenPipeError, OSError):
+                return {"command": kind, "ok": False, "error": "the worker is gone"}
+            try:
+                return w.acks.get(timeout=timeout_s)
+            except queue.Empty:
+                return {"command": kind, "ok": False, "error": f"no acknowledgement within {timeout_s} s"}
+
+    # ---- threads ------------------------------------------------------------------------
+    def _schedule_loop(self) -> None:
+        while not self._closing.is_set():
+            self._wake.wait(0.5)
+            self._wake.clear()
+            if self._closing.is_set():
+                return
+            with self._lock:
+                free = self.max_concurrency - len(self._workers)
+            if free <= 0:
+                continue
+            for ep in self.store.next_queued(free):
+                if self._closing.is_set():
+                    return
+                self._launch(ep)
+
+    def _launch(self, ep: EpisodeRow) -> None:
+        job = self.store.get_job(ep.job_id)
+        spec = dict(job.spec if job else {})
+        worker_spec = {"episode_id": ep.id, "task": ep.task, "seed": ep.seed, "clock": spec.get("clock", "paused"),
+                       "backend": spec.get("backend") or {"name": "oracle"},
+                       "config": {"ablations": list(spec.get("ablations") or []), "budgets": spec.get("budgets") or {}}}
+        out_r, out_w = self._ctx.Pipe(duplex=False)
+        cmd_r, cmd_w = self._ctx.Pipe(duplex=False)
+        proc = self._ctx.Process(target=run_worker, args=(worker_spec, out_w, cmd_r), name=f"episode-{ep.id}",
+                                 daemon=True)
+        self.store.mark_running(ep.id, None)
+        proc.start()
+        out_w.close()
+        cmd_r.close()
+        w = Worker(ep.id, ep.job_id, proc, out_r, cmd_w)
+        with self._lock:
+            self._workers[ep.id] = w
+        self.store.mark_running(ep.id, proc.pid)
+        self.store.refresh_job(ep.job_id)
+        self.persister.episode_started(ep.id, ep.job_id)
+        threading.Thread(target=self._pump, args=(w,), name=f"pump-{ep.id}", daemon=True).start()
+
+    def _pump(self, w: Worker) -> None:
+        while True:
+            try:
+                kind, data = w.out.recv()
+            except (EOFError, OSError):
+                break
+            except Exception:  # a torn message from a killed worker
+                break
+            if kind == "ack":
+                w.acks.put(data)
+            else:
+                self._inbox.put((w.episode_id, kind, data))
+        w.process.join(10)
+        self._inbox.put((w.episode_id, "exit", {"code": w.process.exitcode, "reason": exit_reason(w.process.exitcode)}))
+        w.out.close()
+
+    def _finished(self, episode_id: str) -> None:
+        with self._lock:
+            w = self._workers.pop(episode_id, None)
+        if w is not None:
+            with contextlib.suppress(OSError):
+                w.cmd.close()
+        self._wake.set()

@@ -1,0 +1,129 @@
+"""The worker process: one episode, isolated from the server.
+
+Protocol (both ends are `multiprocessing.connection.Connection`s of a spawn-context `Pipe`):
+
+* out (worker -> service), the one queue everything leaves through, in order:
+  ``("event", Event-dict)``, ``("frame", {seq, camera, t_sim, t_wall, jpeg})``,
+  ``("ack", {command, latency_s})``, and last ``("done", summary)`` or ``("error", {failure, detail})``.
+* cmd (service -> worker): ``("stop", reason, sent_at)``, ``("estop", "", sent_at)``,
+  ``("prompt", text, sent_at)``. A thread blocks on it and applies each through the episode's
+  `OperatorChannel` at once. If the service goes away (EOF) the worker emergency-stops and
+  exits: a robot must not move without its server.
+"""
+
+from __future__ import annotations
+
+import os
+import queue
+import threading
+import time
+import traceback
+from multiprocessing.connection import Connection
+from typing import Any
+
+from harness.events import Event
+from harness.operator import OperatorChannel
+from harness.state import Observation
+from harness.vlm.protocol import VLM, T, VLMRequest, VLMResult
+
+PARENT_GONE_EXIT = 75
+_STOP = object()
+
+
+class DelayedVLM:
+    """Adds a fixed think time before each call (a model's latency, for demos and load tests)."""
+
+    def __init__(self, inner: VLM, latency_s: float) -> None:
+        self.inner, self.latency_s = inner, latency_s
+        self.name, self.is_oracle = inner.name, inner.is_oracle
+
+    def call(self, request: VLMRequest[T]) -> VLMResult[T]:
+        time.sleep(self.latency_s)
+        return self.inner.call(request)
+
+
+def encode_jpeg(rgb: Any, quality: int = 80) -> bytes:
+    import cv2
+
+    ok, buf = cv2.imencode(".jpg", rgb[:, :, ::-1], [int(cv2.IMWRITE_JPEG_QUALITY), quality])
+    if not ok:
+        raise RuntimeError("JPEG encoding failed")
+    return bytes(buf)
+
+
+def _sender(outbox: queue.Queue[Any], out: Connection) -> None:
+    while True:
+        item = outbox.get()
+        if item is _STOP:
+            return
+        try:
+            out.send(item)
+        except (BrokenPipeError, OSError):
+            return
+
+
+def _commands(cmd: Connection, operator: OperatorChannel, outbox: queue.Queue[Any]) -> None:
+    while True:
+        try:
+            kind, arg, sent_at = cmd.recv()
+        except (EOFError, OSError):
+            operator.emergency_stop()
+            os._exit(PARENT_GONE_EXIT)
+        try:
+            if kind == "stop":
+                operator.stop(arg or "operator stop")
+            elif kind == "estop":
+                operator.emergency_stop()
+            elif kind == "prompt":
+                operator.change_prompt(arg)
+            outbox.put(("ack", {"command": kind, "latency_s": round(time.time() - sent_at, 6), "ok": True}))
+        except Exception as err:  # a rejected command is reported, never fatal
+            outbox.put(("ack", {"command": kind, "ok": False, "error": str(err)}))
+
+
+def make_backend(spec: dict[str, Any], env: Any) -> VLM:
+    name = spec.get("name", "oracle")
+    settings = {k: v for k, v in spec.items() if k not in ("name", "latency_s", "settings")}
+    settings.update(spec.get("settings") or {})
+    if name == "oracle":
+        backend: VLM = env.oracle()
+    else:
+        from harness.vlm import registry
+
+        backend = registry.create(name, **settings)
+    latency = float(spec.get("latency_s") or 0.0)
+    return DelayedVLM(backend, latency) if latency > 0 else backend
+
+
+def run_worker(spec: dict[str, Any], out: Connection, cmd: Connection) -> None:
+    """Entry point of the worker process (`spec` is plain data: it crosses a spawn boundary)."""
+    outbox: queue.Queue[Any] = queue.Queue()
+    sender = threading.Thread(target=_sender, args=(outbox, out), name="worker-sender", daemon=True)
+    sender.start()
+    operator = OperatorChannel()
+    threading.Thread(target=_commands, args=(cmd, operator, outbox), name="worker-commands", daemon=True).start()
+
+    def sink(event: Event) -> None:
+        outbox.put(("event", event.model_dump(mode="json")))
+
+    def frame_sink(seq: int, camera: str, obs: Observation) -> None:
+        frame = obs.frames[camera]
+        outbox.put(("frame", {"seq": seq, "camera": camera, "t_sim": frame.t_sim, "t_wall": time.time(),
+                              "jpeg": encode_jpeg(frame.rgb)}))
+
+    try:
+        from harness.config import EpisodeConfig
+        from sim.env import TaskEnv
+        from sim.tasks import get_task
+
+        config = EpisodeConfig.model_validate(spec.get("config") or {})
+        with TaskEnv(get_task(spec["task"]), seed=int(spec["seed"]), clock=spec.get("clock", "paused")) as env:
+            summary = env.run_episode(config, backend=make_backend(spec.get("backend") or {}, env), sinks=[sink],
+                                      operator=operator, frame_sink=frame_sink, episode_id=spec["episode_id"])
+        outbox.put(("done", summary))
+    except BaseException as err:
+        detail = "".join(traceback.format_exception_only(type(err), err)).strip()
+        outbox.put(("error", {"failure": "worker_error", "detail": detail[:2000]}))
+    finally:
+        outbox.put(_STOP)
+        sender.join(timeout=30)

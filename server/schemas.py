@@ -1,0 +1,177 @@
+"""Wire schemas: one pydantic model per request and response body (they drive the OpenAPI)."""
+
+from __future__ import annotations
+
+from typing import Any, Literal
+
+from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
+
+from harness.config import ABLATIONS, Budgets
+from harness.events import Event
+
+JobStatus = Literal["queued", "running", "finished", "cancelled", "interrupted"]
+EpisodeStatus = Literal["queued", "running", "finished", "stopped", "failed", "interrupted"]
+JOB_STATUSES: tuple[str, ...] = JobStatus.__args__  # type: ignore[attr-defined]
+EPISODE_STATUSES: tuple[str, ...] = EpisodeStatus.__args__  # type: ignore[attr-defined]
+Ablation = Literal["no-replan", "no-verifier", "no-planner", "no-monitor"]
+assert set(Ablation.__args__) == set(ABLATIONS)  # type: ignore[attr-defined]
+
+ID_PATTERN = r"^[A-Za-z0-9_-]{1,64}$"
+NAME_PATTERN = r"^[A-Za-z0-9_.-]{1,128}$"
+MAX_SEED = 2**31 - 1
+MAX_EPISODES = 10_000
+
+
+class BackendSpec(BaseModel):
+    """A VLM backend by registry name; other fields are that backend's settings (e.g. `openai`:
+    base_url, model). `latency_s` adds think time before each call (demos, load tests)."""
+
+    model_config = ConfigDict(extra="allow", json_schema_extra={"examples": [
+        {"name": "oracle"}, {"name": "openai", "base_url": "http://127.0.0.1:8001/v1", "model": "qwen2.5-vl-7b"}]})
+
+    name: str = Field(default="oracle", pattern=NAME_PATTERN)
+    latency_s: float = Field(default=0.0, ge=0, le=10)
+
+    def settings(self) -> dict[str, Any]:
+        return dict(self.model_extra or {})
+
+
+class JobCreate(BaseModel):
+    """One episode per (task, seed). A suite name stands for all its tasks."""
+
+    model_config = ConfigDict(extra="forbid", json_schema_extra={"examples": [
+        {"tasks": ["put_ketchup_in_basket"], "seeds": [0, 1, 2], "backend": {"name": "oracle"}, "clock": "paused",
+         "ablations": []}]})
+
+    tasks: list[str] = Field(min_length=1, max_length=200, description="task ids or suite names")
+    seeds: list[int] = Field(default=[0], min_length=1, max_length=1000)
+    backend: BackendSpec = BackendSpec()
+    clock: Literal["paused", "realtime"] = "paused"
+    ablations: list[Ablation] = Field(default=[], max_length=len(ABLATIONS))
+    budgets: Budgets | None = None
+
+    @field_validator("seeds")
+    @classmethod
+    def _seeds(cls, v: list[int]) -> list[int]:
+        bad = [s for s in v if s < 0 or s > MAX_SEED]
+        if bad:
+            raise ValueError(f"seeds must be integers in 0..{MAX_SEED}; got {bad[:5]}")
+        return v
+
+    @field_validator("tasks")
+    @classmethod
+    def _tasks(cls, v: list[str]) -> list[str]:
+        from server.catalog import expand
+
+        return expand(v)
+
+    @model_validator(mode="after")
+    def _size(self) -> JobCreate:
+        n = len(self.tasks) * len(self.seeds)
+        if n > MAX_EPISODES:
+            raise ValueError(f"a job may hold at most {MAX_EPISODES} episodes; this one has {n}")
+        return self
+
+
+class Progress(BaseModel):
+    total: int
+    queued: int = 0
+    running: int = 0
+    finished: int = 0
+    stopped: int = 0
+    failed: int = 0
+    interrupted: int = 0
+    done: int = Field(0, description="episodes that have ended, whatever their status")
+    successes: int = Field(0, description="episodes the task predicate judged successful")
+    success_rate: float | None = Field(None, description="successes / done so far")
+
+
+class JobOut(BaseModel):
+    model_config = ConfigDict(json_schema_extra={"examples": [
+        {"id": "3f2a9c0d1b2e4f56", "status": "running", "created_at": 1.7e9, "updated_at": 1.7e9,
+         "tasks": ["put_ketchup_in_basket"], "seeds": [0, 1, 2], "backend": {"name": "oracle", "latency_s": 0.0},
+         "clock": "paused", "ablations": [], "progress": {"total": 3, "finished": 1, "running": 1, "queued": 1,
+                                                          "done": 1, "successes": 1, "success_rate": 1.0},
+         "episode_ids": ["a1", "a2", "a3"]}]})
+
+    id: str
+    status: JobStatus
+    created_at: float
+    updated_at: float
+    tasks: list[str]
+    seeds: list[int]
+    backend: dict[str, Any]
+    clock: str
+    ablations: list[str]
+    progress: Progress
+    episode_ids: list[str] = []
+
+
+class EpisodeOut(BaseModel):
+    model_config = ConfigDict(json_schema_extra={"examples": [
+        {"id": "a1", "job_id": "3f2a9c0d1b2e4f56", "index": 0, "attempt": 0, "task": "put_ketchup_in_basket",
+         "seed": 0, "instruction": "put the ketchup in the basket", "status": "finished", "success": True,
+         "failure": None, "failure_detail": "", "metrics": {"cycles": 5, "vlm_calls": 9, "wall_time_s": 1.0},
+         "events": 81, "created_at": 1.7e9, "started_at": 1.7e9, "ended_at": 1.7e9, "worker_pid": None}]})
+
+    id: str
+    job_id: str
+    index: int
+    attempt: int
+    task: str
+    seed: int
+    instruction: str
+    status: EpisodeStatus
+    success: bool | None = Field(description="the task predicate's verdict once the episode has ended")
+    failure: str | None
+    failure_detail: str
+    metrics: dict[str, Any]
+    events: int
+    created_at: float
+    started_at: float | None
+    ended_at: float | None
+    worker_pid: int | None
+
+
+class EventsPage(BaseModel):
+    episode_id: str
+    events: list[Event]
+    next_since: int = Field(description="pass as ?since= to continue")
+    more: bool
+
+
+class PromptIn(BaseModel):
+    model_config = ConfigDict(extra="forbid", json_schema_extra={"examples": [{"instruction": "put the mug on the plate"}]})
+
+    instruction: str = Field(min_length=1, max_length=2000)
+
+    @field_validator("instruction")
+    @classmethod
+    def _not_blank(cls, v: str) -> str:
+        if not v.strip():
+            raise ValueError("the new instruction must not be blank")
+        return v.strip()
+
+
+class CommandOut(BaseModel):
+    episode_id: str
+    command: Literal["prompt", "stop", "estop"]
+    delivered: bool
+    latency_ms: float | None = Field(None, description="from the server sending it to the episode applying it")
+    error: str | None = None
+
+
+class BackendOut(BaseModel):
+    name: str
+    description: str
+    is_oracle: bool
+
+
+class HealthOut(BaseModel):
+    status: Literal["ok"]
+    version: str
+    db: str
+    schema_revision: str
+    running: int
+    max_concurrency: int
+    auth: bool

@@ -1,0 +1,126 @@
+"""The service object the routes share: settings, store, event bus and job runner."""
+
+from __future__ import annotations
+
+import hashlib
+import json
+from dataclasses import dataclass
+from typing import Any
+
+from server import catalog
+from server.bus import EventBus
+from server.errors import Conflict, NotFound
+from server.runner import JobRunner
+from server.schemas import EpisodeOut, JobCreate, JobOut, Progress
+from server.settings import Settings
+from server.store import EpisodeRow, JobRow, Store
+
+METRIC_KEYS = ("cycles", "vlm_calls", "wall_time_s", "sim_time_s", "replans", "subgoals_done", "subgoals_total",
+               "backend", "oracle", "predicate")
+
+
+@dataclass
+class Service:
+    settings: Settings
+    store: Store
+    bus: EventBus
+    runner: JobRunner
+    revision: str
+
+    # ---- jobs ---------------------------------------------------------------------------
+    def submit(self, body: JobCreate, idempotency_key: str | None) -> tuple[JobOut, bool]:
+        if body.backend.name != "oracle" or body.backend.settings():
+            try:
+                catalog.check_backend(body.backend.name, body.backend.settings())
+            except ValueError as err:
+                raise BadField(("body", "backend"), str(err)) from None
+        spec = body.model_dump(mode="json")
+        digest = hashlib.sha256(json.dumps(spec, sort_keys=True).encode()).hexdigest()
+        if idempotency_key is not None:
+            existing = self.store.job_by_key(idempotency_key)
+            if existing is not None and existing.request_hash != digest:
+                raise Conflict("this Idempotency-Key was used for a different job request")
+        episodes = [(task, seed, catalog.instruction(task)) for task in body.tasks for seed in body.seeds]
+        job, created = self.store.create_job(spec, episodes, idempotency_key, digest)
+        if created:
+            self.runner.wake()
+        return self.job(job.id), created
+
+    def job(self, job_id: str) -> JobOut:
+        row = self.store.get_job(job_id)
+        if row is None:
+            raise NotFound(f"no job {job_id!r}")
+        ids = [e.id for e in self.store.list_episodes(job=job_id, limit=100_000)]
+        return self.job_out(row, self.store.job_counts([job_id])[job_id], ids)
+
+    def jobs(self, status: str | None, limit: int, offset: int) -> list[JobOut]:
+        rows = self.store.list_jobs(status, limit, offset)
+        counts = self.store.job_counts([r.id for r in rows])
+        return [self.job_out(r, counts[r.id], []) for r in rows]
+
+    @staticmethod
+    def job_out(row: JobRow, counts: dict[str, int], episode_ids: list[str]) -> JobOut:
+        spec = row.spec
+        by_status = {k: v for k, v in counts.items() if k != "success"}
+        total = sum(by_status.values())
+        done = sum(by_status.get(k, 0) for k in ("finished", "stopped", "failed", "interrupted"))
+        successes = counts.get("success", 0)
+        progress = Progress(total=total, done=done, successes=successes,
+                            success_rate=round(successes / done, 4) if done else None, **by_status)
+        return JobOut(id=row.id, status=row.status, created_at=row.created_at,  # type: ignore[arg-type]
+                      updated_at=row.updated_at, tasks=spec.get("tasks", []), seeds=spec.get("seeds", []),
+                      backend=spec.get("backend", {}), clock=spec.get("clock", "paused"),
+                      ablations=spec.get("ablations", []), progress=progress, episode_ids=episode_ids)
+
+    def cancel(self, job_id: str) -> JobOut:
+        job = self.job(job_id)
+        if job.status not in ("queued", "running"):
+            raise Conflict(f"job {job_id} is {job.status}; only a queued or running job can be cancelled")
+        for ep_id in self.store.cancel_job(job_id):
+            self.runner.command(ep_id, "stop", "the job was cancelled")
+        return self.job(job_id)
+
+    def resume(self, job_id: str, rerun_interrupted: bool) -> JobOut:
+        job = self.job(job_id)
+        if job.status not in ("interrupted", "cancelled"):
+            raise Conflict(f"job {job_id} is {job.status}; only an interrupted or cancelled job can be resumed")
+        self.store.resume_job(job_id, rerun_interrupted)
+        self.store.refresh_job(job_id)
+        self.runner.wake()
+        return self.job(job_id)
+
+    # ---- episodes -----------------------------------------------------------------------
+    def episode_row(self, episode_id: str) -> EpisodeRow:
+        row = self.store.get_episode(episode_id)
+        if row is None:
+            raise NotFound(f"no episode {episode_id!r}")
+        return row
+
+    @staticmethod
+    def episode_out(row: EpisodeRow) -> EpisodeOut:
+        summary = row.summary or {}
+        return EpisodeOut(id=row.id, job_id=row.job_id, index=row.idx, attempt=row.attempt, task=row.task,
+                          seed=row.seed, instruction=row.instruction, status=row.status,  # type: ignore[arg-type]
+                          success=row.success, failure=row.failure, failure_detail=row.failure_detail,
+                          metrics={k: summary[k] for k in METRIC_KEYS if k in summary}, events=row.last_seq + 1,
+                          created_at=row.created_at, started_at=row.started_at, ended_at=row.ended_at,
+                          worker_pid=row.worker_pid if row.status == "running" else None)
+
+    def command(self, episode_id: str, kind: str, arg: str = "") -> dict[str, Any]:
+        row = self.episode_row(episode_id)
+        if row.status != "running":
+            raise Conflict(f"episode {episode_id} is {row.status}; operator commands need a running episode")
+        ack = self.runner.command(episode_id, kind, arg)
+        if ack is None:
+            raise Conflict(f"episode {episode_id} is not running on this server")
+        latency = ack.get("latency_s")
+        return {"episode_id": episode_id, "command": kind, "delivered": bool(ack.get("ok")),
+                "latency_ms": None if latency is None else round(latency * 1000, 3), "error": ack.get("error")}
+
+
+class BadField(ValueError):
+    """A request field that passed the schema but not the service's checks (a 422 with its location)."""
+
+    def __init__(self, loc: tuple[str, ...], message: str) -> None:
+        super().__init__(message)
+        self.loc = loc
