@@ -19,6 +19,7 @@ from harness.robot import CancelToken, WaitStep
 from harness.vlm.protocol import VLM
 from sim.catalog import get_entry
 from sim.oracle import Goal, ObjectView, OracleScene, OracleVLM
+from sim.oracle.noise import OracleNoise
 from sim.robot import Clock, SimRobot
 from sim.tasks.predicates import BodyState, PlacementCheck, check_placement
 from sim.tasks.spec import TaskSpec
@@ -69,8 +70,10 @@ class TaskEnv:
     def close(self) -> None:
         self.robot.close()
 
-    def oracle(self) -> OracleVLM:
-        return OracleVLM(lambda: oracle_scene(self.robot.snapshot()), lambda: self.goal)
+    def oracle(self, noise: OracleNoise | None = None) -> OracleVLM:
+        """The oracle backend for this scene (privileged state; seeded by the episode seed)."""
+        return OracleVLM(lambda: oracle_scene(self.robot.snapshot()), lambda: self.goal, self.robot.segmentation,
+                         noise=noise, seed=self.seed)
 
     def success(self) -> PlacementCheck:
         return judge(self.task, self.robot.snapshot(), self.goal.target, self.goal.receiver)

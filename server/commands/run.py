@@ -6,43 +6,90 @@ import argparse
 import json
 import sys
 
-from harness.config import ABLATIONS, EpisodeConfig
+from pydantic import ValidationError
 
-BACKENDS = ("oracle",)
+from harness.config import ABLATIONS, EpisodeConfig
 
 
 def add_run_arguments(p: argparse.ArgumentParser) -> None:
+    from server.backend_spec import BACKEND_NAMES
+
     p.add_argument("task", help="task id (see `motormind tasks`)")
-    p.add_argument("--backend", default="oracle", choices=BACKENDS,
-                   help="model backend; 'oracle' reads privileged simulator state (a test/demo backend)")
     p.add_argument("--seed", type=int, default=0, help="layout seed (default 0)")
     p.add_argument("--json", action="store_true", help="print one JSON summary object as the last line")
-    p.add_argument("--ablate", action="append", default=[], choices=ABLATIONS, metavar="NAME",
-                   help=f"switch a component off (repeatable): {', '.join(ABLATIONS)}")
-    p.add_argument("--wall-budget", type=float, default=None, help="episode wall-clock budget in seconds (default 450)")
     p.add_argument("--quiet", action="store_true", help="no per-cycle progress lines")
+    b = p.add_argument_group("backend")
+    b.add_argument("--backend", default="oracle", choices=BACKEND_NAMES,
+                   help="'oracle' reads privileged simulator state (test/demo, not a VLM); 'openai' any "
+                        "OpenAI-compatible server; 'replay' a recorded episode")
+    b.add_argument("--base-url", help="openai: server URL, e.g. http://127.0.0.1:8001/v1 (default $OPENAI_BASE_URL)")
+    b.add_argument("--model", help="openai: model name (default $OPENAI_MODEL); the key comes from $OPENAI_API_KEY")
+    b.add_argument("--role-model", action="append", default=[], metavar="ROLE=MODEL",
+                   help="openai: a different model for one role, e.g. motion_supervisor=small-vlm (repeatable)")
+    b.add_argument("--image-max-side", type=int, default=512, help="openai: longest image side sent, px")
+    b.add_argument("--oracle-noise", default="", metavar="SPEC",
+                   help="oracle: injected errors, e.g. wrong_target=0.2,premature_done=0.1,malformed=0.05,"
+                        "ineffective_motion=0.1")
+    b.add_argument("--oracle-latency-ms", type=float, default=0.0, help="oracle: mean latency per call (jittered)")
+    b.add_argument("--replay-from", metavar="FILE", help="replay: the recorded exchanges (JSON lines)")
+    b.add_argument("--record", metavar="FILE", help="record every model exchange to FILE for --backend replay")
+    h = p.add_argument_group("harness")
+    h.add_argument("--ablate", action="append", default=[], choices=ABLATIONS, metavar="NAME",
+                   help=f"switch a component off (repeatable): {', '.join(ABLATIONS)}")
+    h.add_argument("--schedule", choices=("concurrent", "sync"), default="concurrent",
+                   help="'sync' makes monitoring and memory block the main loop")
+    h.add_argument("--clock", choices=("paused", "realtime"), default="paused",
+                   help="'paused': the world waits while models think; 'realtime': physics keeps running")
+    h.add_argument("--wall-budget", type=float, default=None, help="episode wall-clock budget in seconds (default 450)")
+
+
+def _role_models(items: list[str]) -> dict[str, str]:
+    from server.cli import CLIError
+
+    out: dict[str, str] = {}
+    for item in items:
+        role, sep, model = item.partition("=")
+        if not sep or not role.strip() or not model.strip():
+            raise CLIError(f"--role-model expects ROLE=MODEL, got {item!r}")
+        out[role.strip()] = model.strip()
+    return out
 
 
 def cmd_run(args: argparse.Namespace) -> int:
-    from sim.env import TaskEnv
-    from sim.tasks import get_task
+    from server.backend_spec import BackendSpec
     from server.cli import CLIError
+    from sim.env import TaskEnv
+    from sim.oracle.noise import OracleNoise
+    from sim.tasks import get_task
 
     if args.seed < 0:
         raise CLIError("--seed must be a non-negative integer")
     task = get_task(args.task)
-    budgets = {} if args.wall_budget is None else {"wall_clock_s": args.wall_budget}
-    config = EpisodeConfig.model_validate({"ablations": frozenset(args.ablate), "budgets": budgets})
-    progress = None if args.quiet else (lambda line: print(line, file=sys.stderr if args.json else sys.stdout, flush=True))
-    label = "ORACLE (privileged simulator state, not a VLM)" if args.backend == "oracle" else args.backend
+    try:
+        spec = BackendSpec(name=args.backend, base_url=args.base_url, model=args.model,
+                           role_models=_role_models(args.role_model), image_max_side=args.image_max_side,
+                           oracle_noise=args.oracle_noise, oracle_latency_ms=args.oracle_latency_ms,
+                           replay_from=args.replay_from, record_to=args.record)
+        budgets = {} if args.wall_budget is None else {"wall_clock_s": args.wall_budget}
+        config = EpisodeConfig.model_validate({"ablations": frozenset(args.ablate), "budgets": budgets,
+                                               "schedule": args.schedule})
+    except ValidationError as err:
+        first = err.errors()[0]
+        raise CLIError(f"{'.'.join(str(p) for p in first['loc'])}: {first['msg']}") from None
+    OracleNoise.parse(spec.oracle_noise, spec.oracle_latency_ms)  # fail fast, before building a scene
+    if args.backend == "replay" and not args.replay_from:
+        raise CLIError("--backend replay needs --replay-from FILE")
+    out = sys.stderr if args.json else sys.stdout
+    progress = None if args.quiet else (lambda line: print(line, file=out, flush=True))
     if progress:
-        progress(f"task {task.id} seed {args.seed}: {task.instruction!r} with backend {label}")
-    with TaskEnv(task, seed=args.seed) as env:
-        summary = env.run_episode(config, progress=progress)
+        progress(f"task {task.id} seed {args.seed}: {task.instruction!r} with backend {spec.label()}")
+    with TaskEnv(task, seed=args.seed, clock=args.clock) as env:
+        summary = env.run_episode(config, backend=spec.build(env), progress=progress)
+    summary["backend_label"] = spec.label()
     if args.json:
         print(json.dumps(summary))
     else:
-        verdict = "SUCCESS" if summary["success"] else f"FAILURE ({summary['failure']})"
+        verdict = "SUCCESS" if summary["success"] else f"FAILURE ({summary['failure']}: {summary['failure_detail']})"
         print(f"{verdict}: {task.id} seed {args.seed} in {summary['cycles']} cycles, {summary['vlm_calls']} calls "
-              f"to {label}; wall {summary['wall_time_s']:.1f} s, sim {summary['sim_time_s']:.1f} s")
+              f"to {spec.label()}; wall {summary['wall_time_s']:.1f} s, sim {summary['sim_time_s']:.1f} s")
     return 0

@@ -1,13 +1,15 @@
 """The oracle VLM backend: privileged simulator state in, the same JSON a model must produce out.
 
 It is a test and demo backend, labelled as the oracle in every result and event. Its answers
-are serialised to JSON text and then parsed and validated exactly like a real model's answer.
-It only reads the simulation: it never moves, attaches or teleports anything.
+are serialised to JSON text and then parsed and validated exactly like a real model's answer
+(a malformed answer is re-asked, as a real client does). It only reads the simulation: it never
+moves, attaches or teleports anything.
 """
 
 from __future__ import annotations
 
 import json
+import threading
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -16,13 +18,16 @@ from typing import Any
 from pydantic import ValidationError
 
 from harness.errors import VLMError
-from harness.vlm.jsonparse import extract_json_object
+from harness.vlm.jsonparse import JSONExtractionError, extract_json_object
 from harness.vlm.protocol import T, VLMRequest, VLMResult
+from sim.oracle import roles
+from sim.oracle.noise import NoiseSource, OracleNoise
 from sim.oracle.policy import pick, place
 from sim.oracle.view import OracleScene
 from sim.tasks.predicates import Relation
 
 ORACLE_MODEL = "oracle (privileged simulator state)"
+MAX_REASKS = 2
 
 
 @dataclass(frozen=True)
@@ -35,23 +40,25 @@ class Goal:
     relation: Relation
 
 
-def _human(name: str) -> str:
-    return name.replace("_", " ")
-
-
 class OracleVLM:
-    """Answers planner, executor and verifier requests from ground truth."""
+    """Answers every harness role from ground truth, with an optional seeded error model."""
 
     name = "oracle"
     is_oracle = True
 
-    def __init__(self, scene: Callable[[], OracleScene], goal: Callable[[], Goal]) -> None:
-        self._scene = scene
-        self._goal = goal
+    def __init__(self, scene: Callable[[], OracleScene], goal: Callable[[], Goal],
+                 segment: roles.Segmenter | None = None, noise: OracleNoise | None = None, seed: int = 0) -> None:
+        self._scene, self._goal, self._segment = scene, goal, segment
+        self.noise = noise or OracleNoise()
+        self._rng = NoiseSource(self.noise, seed)
+        self._watch = roles.SceneWatch()
+        self._lock = threading.Lock()
+        self._approach: str | None = None  # the object the current approach goes for (wrong_target noise)
+        self.injected: dict[str, int] = {}
         self._handlers: dict[str, Callable[[VLMRequest[Any]], dict[str, Any]]] = {
-            "planner": self._plan,
-            "executor": self._execute,
-            "verifier": self._verify,
+            "planner": self._plan, "replanner": self._plan, "executor": self._execute, "verifier": self._verify,
+            "motion_supervisor": self._motion, "scene_monitor": self._scene_check, "memory": self._memory,
+            "locator": self._locate,
         }
 
     def call(self, request: VLMRequest[T]) -> VLMResult[T]:
@@ -59,53 +66,105 @@ class OracleVLM:
         handler = self._handlers.get(request.role)
         if handler is None:
             raise VLMError(f"the oracle does not answer role {request.role!r}; it answers {sorted(self._handlers)}")
-        text = json.dumps(handler(request))
-        try:
-            value = request.schema.model_validate(extract_json_object(text))
-        except (ValidationError, ValueError) as err:
-            raise VLMError(f"oracle answer failed validation for {request.role}: {err}") from None
-        return VLMResult(value=value, raw_text=text, latency_s=time.perf_counter() - start,
-                         backend=self.name, model=ORACLE_MODEL)
+        delay = self._rng.latency_s()
+        if delay:
+            time.sleep(delay)
+        answer = json.dumps(handler(request))
+        attempts = 0
+        while True:
+            attempts += 1
+            text = answer
+            if attempts <= MAX_REASKS and self._rng.happens(self.noise.malformed):
+                self._count("malformed")
+                text = answer[: max(1, len(answer) // 2)]  # a truncated answer, as a real model can give
+            try:
+                value = request.schema.model_validate(extract_json_object(text))
+                break
+            except (ValidationError, JSONExtractionError) as err:
+                if attempts > MAX_REASKS:
+                    raise VLMError(f"oracle answer for {request.role} failed validation after "
+                                   f"{MAX_REASKS} re-asks: {err}") from None
+        return VLMResult(value=value, raw_text=text, latency_s=time.perf_counter() - start, backend=self.name,
+                         model=ORACLE_MODEL, attempts=attempts)
+
+    def _count(self, kind: str) -> None:
+        with self._lock:
+            self.injected[kind] = self.injected.get(kind, 0) + 1
 
     # ---- roles --------------------------------------------------------------------------
     def _plan(self, request: VLMRequest[Any]) -> dict[str, Any]:
         g = self._goal()
-        obj, rec = _human(g.target), _human(g.receiver)
-        return {
-            "rationale": f"oracle plan from the task definition: move the {obj} {g.relation} the {rec}",
-            "subgoals": [
-                {"description": f"grasp the {obj} and lift it", "target": g.target,
-                 "success_criterion": f"the {obj} is held between the fingers, clear of the table",
-                 "expects_holding": True},
-                {"description": f"place the {obj} {g.relation} the {rec} and release it", "target": g.receiver,
-                 "success_criterion": f"the {obj} rests {g.relation} the {rec}, released", "expects_holding": False},
-            ],
-        }
+        scene = self._scene() if request.role == "replanner" else None
+        return roles.plan(g.target, g.receiver, g.relation, scene)
 
     def _execute(self, request: VLMRequest[Any]) -> dict[str, Any]:
         g, scene = self._goal(), self._scene()
         sub = request.context.get("subgoal") or {}
         expects = sub.get("expects_holding")
         if expects is True:
-            return pick(scene, g.target)
-        if expects is False or scene.holding == g.target:
-            return place(scene, g.target, g.receiver, g.relation)
-        # No plan (the no-planner ablation): the whole task in one subgoal.
-        check = scene.placement(g.target, g.receiver, g.relation)
-        if check.success:
-            return {"assessment": "the task is complete", "done": True}
-        return pick(scene, g.target) | {"done": False}
+            answer = pick(scene, self._approach_target(scene, g))
+        elif expects is False or scene.holding == g.target:
+            answer = place(scene, g.target, g.receiver, g.relation)
+        elif scene.placement(g.target, g.receiver, g.relation).success:
+            answer = {"assessment": "the task is complete", "done": True}
+        else:  # no plan (the no-planner ablation): the whole task in one subgoal
+            answer = pick(scene, self._approach_target(scene, g)) | {"done": False}
+        return self._perturb(answer)
+
+    def _approach_target(self, scene: OracleScene, g: Goal) -> str:
+        with self._lock:
+            if scene.holding is not None:
+                self._approach = None
+                return g.target
+            if self._approach is None:
+                distractors = [n for n, o in scene.objects.items() if o.entry.kind == "object" and n != g.target]
+                wrong = distractors and self._rng.happens(self.noise.wrong_target)
+                self._approach = self._rng.choice(distractors) if wrong else g.target
+                if wrong:
+                    self.injected["wrong_target"] = self.injected.get("wrong_target", 0) + 1
+            return self._approach
+
+    def _perturb(self, answer: dict[str, Any]) -> dict[str, Any]:
+        if not answer.get("done") and self._rng.happens(self.noise.premature_done):
+            self._count("premature_done")
+            return {"assessment": answer["assessment"] + " (I believe this step is complete)", "done": True}
+        command = answer.get("command")
+        if command and self._rng.happens(self.noise.ineffective_motion):
+            self._count("ineffective_motion")
+            for action in command["actions"]:
+                if action["type"] == "move":
+                    action["distance_mm"] = round(max(1.0, action["distance_mm"] * 0.3), 1)
+        return answer
 
     def _verify(self, request: VLMRequest[Any]) -> dict[str, Any]:
+        with self._lock:
+            self._approach = None  # an attempt ended: the next approach is chosen afresh
         g, scene = self._goal(), self._scene()
         sub = request.context.get("subgoal")
         check = scene.placement(g.target, g.receiver, g.relation)
+        human = g.target.replace("_", " ")
         if request.context.get("task_level") or not sub or sub.get("expects_holding") is None:
-            return {"success": check.success, "reason": f"the {_human(g.target)} is {check.explain()}", "confidence": 1.0}
+            return {"success": check.success, "reason": f"the {human} is {check.explain()}", "confidence": 1.0}
         if sub.get("expects_holding"):
             held = scene.holding == g.target
-            lifted = scene.obj(g.target).pos_mm[2] > 20.0
-            ok = held and lifted
+            ok = held and scene.obj(g.target).pos_mm[2] > 20.0
             reason = "held and lifted" if ok else ("held but not lifted" if held else "not held")
-            return {"success": ok, "reason": f"the {_human(g.target)} is {reason}", "confidence": 1.0}
-        return {"success": check.success, "reason": f"the {_human(g.target)} is {check.explain()}", "confidence": 1.0}
+            return {"success": ok, "reason": f"the {human} is {reason}", "confidence": 1.0}
+        return {"success": check.success, "reason": f"the {human} is {check.explain()}", "confidence": 1.0}
+
+    def _motion(self, request: VLMRequest[Any]) -> dict[str, Any]:
+        return roles.motion_supervisor(self._scene(), self._goal().target, request.context.get("subgoal"))
+
+    def _scene_check(self, request: VLMRequest[Any]) -> dict[str, Any]:
+        g = self._goal()
+        return self._watch.check(self._scene(), (g.target, g.receiver))
+
+    def _memory(self, request: VLMRequest[Any]) -> dict[str, Any]:
+        g = self._goal()
+        return roles.memory(self._scene(), g.target, g.receiver, g.relation, list(request.context.get("log", [])))
+
+    def _locate(self, request: VLMRequest[Any]) -> dict[str, Any]:
+        if self._segment is None:
+            return {"detections": []}
+        target = str(request.context.get("target", "")).strip().replace(" ", "_")
+        return roles.locate_boxes(self._segment, target, list(request.context.get("cameras", [])))

@@ -1,0 +1,172 @@
+"""One subgoal attempt: observe -> (locate) -> propose -> execute -> record, under a monitor."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import NoReturn, Protocol
+
+from harness.actions import Proposal, describe_action
+from harness.config import EpisodeConfig
+from harness.controller import Controller
+from harness.errors import SafetyViolation
+from harness.events import EventLog
+from harness.grounding import locate
+from harness.monitor import AttemptMonitor
+from harness.operator import OperatorChannel
+from harness.result import EpisodeStatus
+from harness.robot import ActionOutcome, CancelToken
+from harness.roles.executor import CycleRecord, executor_request
+from harness.roles.locator import Detections, locator_request
+from harness.roles.planner import Subgoal
+from harness.state import Observation
+from harness.vlm.protocol import T, VLMRequest
+
+AttemptEndReason = str  # "done" | "cycle_budget" | "corrections" | "monitor_stop" | "prompt_change"
+
+
+@dataclass
+class AttemptEnd:
+    reason: AttemptEndReason
+    claim: str
+    before: Observation
+    now: Observation
+    alerts: list[str] = field(default_factory=list)
+    scene_changed: bool = False
+
+
+class Attempt:
+    """Runs the sequential backbone of one attempt. The episode supplies the plumbing."""
+
+    def __init__(self, *, episode: EpisodeLike, subgoal: Subgoal, index: int, attempt: int,
+                 monitor: AttemptMonitor | None) -> None:
+        self.ep, self.subgoal, self.index, self.attempt, self.monitor = episode, subgoal, index, attempt, monitor
+        self.history: list[CycleRecord] = []
+        self.target_hint = ""
+
+    def run(self) -> AttemptEnd:
+        ep, budgets = self.ep, self.ep.config.budgets
+        before = ep.observe()
+        if self.monitor:
+            self.monitor.start()
+        try:
+            refusals = 0
+            located_for = -1
+            for _ in range(budgets.cycles_per_attempt):
+                ep.check_budgets()
+                if ep.operator.has_prompt():
+                    return self._end("prompt_change", "", before)
+                if self.monitor and self.monitor.sync:
+                    self.monitor.motion_step("cycle start")  # the synchronous schedule checks inline
+                    if self.monitor.stop_alert:
+                        return self._end("monitor_stop", "", before)
+                ep.cycles += 1
+                now = ep.observe()
+                alerts = self.monitor.evidence() if self.monitor else []
+                if self.subgoal.target and (located_for < 0 or len(alerts) > located_for):
+                    self._locate(now)
+                    located_for = len(alerts)
+                proposal: Proposal = ep.call(executor_request(
+                    ep.instruction, self.subgoal, now, self.history, ep.config.envelope, target_hint=self.target_hint,
+                    memory_note=ep.memory_note(), evidence=ep.evidence + alerts, history_len=ep.config.history_len))
+                ep.log.emit("proposal", index=self.index, attempt=self.attempt, cycle=ep.cycles,
+                            proposal=proposal.model_dump(mode="json"))
+                record, refused, cancel_reason = self._execute(proposal)
+                self.history.append(record)
+                ep.progress(record.line())
+                if cancel_reason:
+                    reason = "monitor_stop" if cancel_reason.startswith("monitor STOP") else "prompt_change"
+                    if ep.operator.stop_requested is None:
+                        return self._end(reason, proposal.assessment, before)
+                    ep.check_operator()
+                if refused:
+                    refusals += 1
+                    if refusals > budgets.executor_corrections:
+                        return self._end("corrections", proposal.assessment, before)
+                    continue
+                refusals = 0
+                if proposal.done:
+                    return self._end("done", proposal.assessment, before)
+            return self._end("cycle_budget", "", before)
+        finally:
+            if self.monitor:
+                self.monitor.stop()
+
+    def _end(self, reason: str, claim: str, before: Observation) -> AttemptEnd:
+        alerts = self.monitor.evidence() if self.monitor else []
+        changed = bool(self.monitor and any(a.category == "scene_changed" for a in self.monitor.alerts))
+        return AttemptEnd(reason, claim, before, self.ep.observe(), alerts, changed)
+
+    def _locate(self, obs: Observation) -> None:
+        ep = self.ep
+        cams = {name: f.camera for name, f in obs.frames.items()}
+        fixed = tuple(n for n, c in cams.items() if c.mounted == "fixed")
+        detections: Detections = ep.call(locator_request(self.subgoal.target, obs, fixed))
+        boxes = {d.camera: d.box for d in detections.detections if d.camera in cams}
+        estimate = locate(self.subgoal.target, boxes, cams, obs.frames)
+        if estimate is None:
+            self.target_hint = f"{self.subgoal.target}: not located in the camera views"
+            ep.log.emit("target_estimate", label=self.subgoal.target, located=False, boxes=boxes)
+            return
+        self.target_hint = estimate.describe(obs.state.tool_pos_mm)
+        ep.log.emit("target_estimate", label=estimate.label, located=True, position_mm=list(estimate.position_mm),
+                    uncertainty_mm=estimate.uncertainty_mm, disagreement_mm=estimate.disagreement_mm,
+                    method=estimate.method, views=list(estimate.views), boxes=boxes,
+                    rays=[{"camera": c, "origin": list(o), "direction": list(d)} for c, o, d in estimate.rays])
+
+    def _execute(self, proposal: Proposal) -> tuple[CycleRecord, bool, str]:
+        ep = self.ep
+        if proposal.command is None:
+            return CycleRecord(ep.cycles, proposal.assessment, "nothing", "no motion"), False, ""
+        cancel = CancelToken()
+        ep.operator.set_active(cancel)
+        if self.monitor:
+            self.monitor.set_batch(cancel)
+        try:
+            outcome = ep.controller.execute(proposal.command, cancel, self._on_action)
+        except SafetyViolation as err:
+            ep.log.emit("proposal_rejected", cycle=ep.cycles, error=str(err))
+            return CycleRecord(ep.cycles, proposal.assessment, "", "", error=str(err)), True, ""
+        finally:
+            ep.operator.set_active(None)
+            if self.monitor:
+                self.monitor.set_batch(None)
+        actions = ", ".join(describe_action(a) for a in proposal.command.actions)
+        if outcome.status == "fault":
+            ep.fail("failed", "robot_fault", outcome.message)
+        return (CycleRecord(ep.cycles, proposal.assessment, actions, outcome.summary()), False,
+                cancel.reason if outcome.status == "cancelled" else "")
+
+    def _on_action(self, phase: str, index: int, description: str, outcome: ActionOutcome | None) -> None:
+        ep = self.ep
+        if phase == "start":
+            ep.log.emit("action_start", cycle=ep.cycles, index=index, action=description)
+            return
+        assert outcome is not None
+        ep.log.emit("action_end", cycle=ep.cycles, index=index, action=description, status=outcome.status,
+                    moved_mm=list(outcome.moved_mm), rotated_deg=outcome.rotated_deg,
+                    gripper_width_mm=outcome.gripper_width_mm, holding=outcome.holding,
+                    duration_s=outcome.duration_s, message=outcome.message)
+        if self.monitor:
+            self.monitor.motion_step(f"{description}: {outcome.status}, gripper {outcome.gripper_width_mm:.0f} mm"
+                                     + (", holding" if outcome.holding else ""))
+
+
+class EpisodeLike(Protocol):
+    """The slice of an Episode that an Attempt uses."""
+
+    config: EpisodeConfig
+    instruction: str
+    evidence: list[str]
+    cycles: int
+    log: EventLog
+    operator: OperatorChannel
+    controller: Controller
+    progress: Callable[[str], None]
+
+    def observe(self) -> Observation: ...
+    def call(self, request: VLMRequest[T]) -> T: ...
+    def memory_note(self) -> str: ...
+    def check_budgets(self) -> None: ...
+    def check_operator(self) -> None: ...
+    def fail(self, status: EpisodeStatus, failure: str, detail: str) -> NoReturn: ...

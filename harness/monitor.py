@@ -1,0 +1,133 @@
+"""The concurrent Monitor: one background thread per subgoal attempt (paper section 3.4).
+
+It checks periodically (Scene Monitor) and after every motion step (Motion Supervisor). INFO
+alerts become evidence; a STOP alert cancels the running batch, so the Controller stops at the
+next action boundary or motion sub-step and the pending actions are dropped. It never proposes
+motion. When the attempt ends the monitor is told to stop and is not waited for; an answer that
+arrives after that belongs to an ended attempt and is discarded.
+"""
+
+from __future__ import annotations
+
+import threading
+from collections.abc import Callable
+from dataclasses import dataclass
+
+from harness.caller import RoleCaller
+from harness.errors import VLMError
+from harness.events import EventLog
+from harness.robot import CancelToken
+from harness.roles.base import RoleSpec
+from harness.roles.monitor import MOTION_SUPERVISOR, SCENE_MONITOR, MonitorReport, monitor_request
+from harness.roles.planner import Subgoal
+from harness.state import Observation
+
+
+@dataclass(frozen=True)
+class Alert:
+    role: str
+    level: str
+    category: str
+    message: str
+    attempt_key: str
+
+
+class AttemptMonitor:
+    """Watches one attempt. `sync=True` runs the checks inline (the synchronous schedule)."""
+
+    def __init__(self, caller: RoleCaller, log: EventLog, observe: Callable[[], Observation], instruction: str,
+                 subgoal: Subgoal, attempt_key: str, period_s: float = 1.0, sync: bool = False) -> None:
+        self._caller, self._log, self._observe = caller, log, observe
+        self._instruction, self._subgoal, self.key = instruction, subgoal, attempt_key
+        self._period, self.sync = period_s, sync
+        self._lock = threading.Lock()
+        self._active = True
+        self._wake = threading.Event()
+        self._pending_motion: list[str] = []
+        self._recent: list[str] = []
+        self._batch: CancelToken | None = None
+        self.alerts: list[Alert] = []
+        self.stop_alert: Alert | None = None
+        self._thread: threading.Thread | None = None
+
+    # ---- lifecycle ----------------------------------------------------------------------
+    def start(self) -> None:
+        if not self.sync:
+            self._thread = threading.Thread(target=self._loop, name=f"monitor-{self.key}", daemon=True)
+            self._thread.start()
+
+    def stop(self) -> None:
+        """End this attempt's monitoring without waiting for an in-flight call."""
+        with self._lock:
+            self._active = False
+        self._wake.set()
+
+    @property
+    def active(self) -> bool:
+        with self._lock:
+            return self._active
+
+    # ---- inputs from the main loop --------------------------------------------------------
+    def set_batch(self, token: CancelToken | None) -> None:
+        with self._lock:
+            self._batch = token
+            stop = self.stop_alert
+        if token is not None and stop is not None:
+            token.cancel(f"monitor STOP: {stop.message}")
+
+    def motion_step(self, description: str) -> None:
+        """Called after each executed action; triggers a Motion Supervisor check."""
+        with self._lock:
+            self._pending_motion.append(description)
+            self._recent.append(description)
+        if self.sync:
+            self._check(MOTION_SUPERVISOR, description)
+        else:
+            self._wake.set()
+
+    def evidence(self) -> list[str]:
+        with self._lock:
+            return [f"monitor {a.level.upper()} ({a.category}): {a.message}" for a in self.alerts if a.level != "none"]
+
+    # ---- the thread -------------------------------------------------------------------------
+    def _loop(self) -> None:
+        while self.active:
+            woke = self._wake.wait(self._period)
+            self._wake.clear()
+            if not self.active:
+                return
+            with self._lock:
+                motions, self._pending_motion = self._pending_motion, []
+            if woke and motions:
+                self._check(MOTION_SUPERVISOR, motions[-1])
+            else:
+                self._check(SCENE_MONITOR, "")
+
+    def _check(self, spec: RoleSpec[MonitorReport], running: str) -> None:
+        try:
+            obs = self._observe()
+            with self._lock:
+                recent = list(self._recent)
+            request = monitor_request(spec, self._instruction, self._subgoal, obs, running, recent)
+            report = self._caller.call(request).value
+        except VLMError as err:
+            if self.active:
+                self._log.emit("alert", role=spec.name, level="info", category="other", attempt=self.key,
+                               message=f"monitor call failed: {err}", discarded=False)
+            return
+        if not self.active:
+            self._log.emit("alert", role=spec.name, level=report.level, category=report.category, attempt=self.key,
+                           message=report.message, discarded=True)
+            return
+        if report.level == "none":
+            return
+        alert = Alert(spec.name, report.level, report.category, report.message, self.key)
+        with self._lock:
+            self.alerts.append(alert)
+            token = self._batch
+            if report.level == "stop" and self.stop_alert is None:
+                self.stop_alert = alert
+        self._log.emit("alert", role=spec.name, level=report.level, category=report.category, attempt=self.key,
+                       message=report.message, discarded=False)
+        if report.level == "stop" and token is not None:
+            token.cancel(f"monitor STOP: {report.message}")

@@ -1,0 +1,98 @@
+"""The oracle's answers for the supporting roles: monitors, memory, replanner, locator."""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from sim.oracle.view import OracleScene
+from sim.tasks.predicates import Relation
+
+Segmenter = Callable[[str], tuple[NDArray[np.int32], tuple[str, ...]]]
+MOVED_MM = 30.0
+
+
+def plan(target: str, receiver: str, relation: Relation, scene: OracleScene | None = None) -> dict[str, Any]:
+    """Pick then place; from a state where the target is already held, place only."""
+    obj, rec = target.replace("_", " "), receiver.replace("_", " ")
+    pick = {"description": f"grasp the {obj} and lift it", "target": target,
+            "success_criterion": f"the {obj} is held between the fingers, clear of the table", "expects_holding": True}
+    place = {"description": f"place the {obj} {relation} the {rec} and release it", "target": receiver,
+             "success_criterion": f"the {obj} rests {relation} the {rec}, released", "expects_holding": False}
+    steps = [place] if scene is not None and scene.holding == target else [pick, place]
+    return {"rationale": f"oracle plan from the task definition: the {obj} goes {relation} the {rec}", "subgoals": steps}
+
+
+def motion_supervisor(scene: OracleScene, target: str, subgoal: dict[str, Any] | None) -> dict[str, Any]:
+    """STOP when the gripper holds, or is about to close on, something other than the target."""
+    if scene.holding is not None and scene.holding != target:
+        return {"level": "stop", "category": "wrong_target",
+                "message": f"the gripper is holding the {scene.holding.replace('_', ' ')}, not the {target.replace('_', ' ')}"}
+    if scene.holding is None and subgoal and subgoal.get("expects_holding") is False:
+        t = scene.obj(target)
+        if t.pos_mm[2] > 20.0 and not t.touching_gripper:
+            return {"level": "stop", "category": "dropped_object", "message": f"the {target.replace('_', ' ')} fell"}
+    tx, ty, tz = scene.tcp_mm
+    for name, o in scene.objects.items():
+        if name == target or o.entry.kind != "object" or scene.holding is not None:
+            continue
+        if math.hypot(o.pos_mm[0] - tx, o.pos_mm[1] - ty) < 15.0 and tz < o.top_mm + 40.0:
+            return {"level": "stop", "category": "wrong_target",
+                    "message": f"the gripper is descending onto the {name.replace('_', ' ')}, not the {target.replace('_', ' ')}"}
+    return {"level": "none", "category": "none", "message": ""}
+
+
+class SceneWatch:
+    """Remembers where the task's objects were, to report displacements as scene changes."""
+
+    def __init__(self) -> None:
+        self._seen: dict[str, tuple[float, float]] = {}
+
+    def check(self, scene: OracleScene, names: tuple[str, ...]) -> dict[str, Any]:
+        moved = []
+        for name in names:
+            o = scene.obj(name)
+            if o.touching_gripper or scene.holding == name:
+                self._seen.pop(name, None)
+                continue
+            xy = (o.pos_mm[0], o.pos_mm[1])
+            old = self._seen.get(name)
+            if old is not None and math.dist(old, xy) > MOVED_MM:
+                moved.append(f"the {name.replace('_', ' ')} moved {math.dist(old, xy):.0f} mm")
+            self._seen[name] = xy
+        if moved:
+            return {"level": "info", "category": "scene_changed", "message": "; ".join(moved)}
+        return {"level": "none", "category": "none", "message": ""}
+
+
+def memory(scene: OracleScene, target: str, receiver: str, relation: Relation, log: list[str]) -> dict[str, Any]:
+    t, r = scene.obj(target), scene.obj(receiver)
+    check = scene.placement(target, receiver, relation)
+    held = f"holding the {scene.holding.replace('_', ' ')}" if scene.holding else "holding nothing"
+    facts = [f"{target} at ({t.pos_mm[0]:.0f}, {t.pos_mm[1]:.0f}, {t.pos_mm[2]:.0f}) mm",
+             f"{receiver} at ({r.pos_mm[0]:.0f}, {r.pos_mm[1]:.0f}) mm", held,
+             f"{target} is {check.explain()}"]
+    failures = [line for line in log if "failed" in line]
+    note = f"{len(log)} new events; {held}; the {target.replace('_', ' ')} is {check.explain()}."
+    if failures:
+        note += f" Last failure: {failures[-1]}"
+    return {"note": note, "facts": facts}
+
+
+def locate_boxes(segment: Segmenter, target: str, cameras: list[str]) -> dict[str, Any]:
+    """Bounding boxes of the target's pixels in each camera's segmentation render."""
+    detections = []
+    for cam in cameras:
+        labels, names = segment(cam)
+        if target not in names:
+            continue
+        ys, xs = np.nonzero(labels == names.index(target))
+        if xs.size < 4:
+            continue
+        detections.append({"camera": cam, "label": target,
+                           "box": [float(xs.min()), float(ys.min()), float(xs.max() + 1), float(ys.max() + 1)]})
+    return {"detections": detections}
