@@ -15,6 +15,7 @@ from numpy.typing import NDArray
 
 from harness.state import RobotState
 from sim.cameras import CameraRig
+from sim.errors import SimError
 from sim.gripper import FINGER_JOINTS, FINGER_TRAVEL_M, GRIP_ACTUATORS, PAD_NAMES
 from sim.ik import DiffIK
 from sim.scene import Scene
@@ -22,6 +23,11 @@ from sim.xarm6 import HOME_JOINTS_DEG, JOINT_NAMES, mat_to_rpy
 
 CONTROL_DT = 0.05
 HOLD_MIN_GAP_M = 0.002
+
+
+class ControlHookError(SimError):
+    """A control hook (`SimRobot.add_control_hook`) raised; the message names the hook and the
+    sim time, and the hook's own exception is chained as `__cause__`."""
 
 
 class ArmSim:
@@ -52,7 +58,7 @@ class ArmSim:
         self.ik = DiffIK()
         self.rig = CameraRig(self.model)
         self.pace: Callable[[], None] = lambda: None  # realtime mode sleeps here once per control step
-        self.after_tick: Callable[[], None] = lambda: None  # the robot publishes its state here
+        self.after_tick: Callable[[], None] = lambda: None  # control hooks and publishing (may raise ControlHookError)
         self.last_observed_tcp: NDArray[np.float64] | None = None
         self.last_observed_mat: NDArray[np.float64] | None = None
         self.reset_home()

@@ -24,7 +24,7 @@ from harness.robot import (
     TranslateStep,
     WaitStep,
 )
-from sim.armsim import CONTROL_DT, ArmSim, rotation_angle_deg
+from sim.armsim import CONTROL_DT, ArmSim, ControlHookError, rotation_angle_deg
 from sim.gripper import MAX_GAP_M
 from sim.xarm6 import HOME_JOINTS_DEG
 
@@ -64,14 +64,18 @@ class MotionExecutor:
     def execute(self, step: RobotStep, cancel: CancelToken) -> ActionOutcome:
         p0, r0 = self.sim.tcp()
         t0 = float(self.sim.data.time)
-        if isinstance(step, TranslateStep | RotateStep | HomeStep):
-            status, msg, contact = self._cartesian(step, cancel) if not isinstance(step, HomeStep) else self._home(step, cancel)
-        elif isinstance(step, GripperStep):
-            status, msg, contact = self._gripper(step, cancel)
-        elif isinstance(step, WaitStep):
-            status, msg, contact = self._wait(step, cancel)
-        else:
-            return ActionOutcome("fault", (0.0, 0.0, 0.0), 0.0, self.sim.gap_m() * 1000, False, 0.0, f"unknown step {step!r}")
+        try:
+            if isinstance(step, TranslateStep | RotateStep | HomeStep):
+                status, msg, contact = self._cartesian(step, cancel) if not isinstance(step, HomeStep) else self._home(step, cancel)
+            elif isinstance(step, GripperStep):
+                status, msg, contact = self._gripper(step, cancel)
+            elif isinstance(step, WaitStep):
+                status, msg, contact = self._wait(step, cancel)
+            else:
+                return ActionOutcome("fault", (0.0, 0.0, 0.0), 0.0, self.sim.gap_m() * 1000, False, 0.0, f"unknown step {step!r}")
+        except ControlHookError as exc:  # a control hook failed mid-step: stop here and report it as a fault
+            self.sim.freeze()
+            status, msg, contact = "fault", str(exc), False
         p1, r1 = self.sim.tcp()
         moved = tuple(float(v) for v in (p1 - p0) * 1000.0)
         return ActionOutcome(

@@ -5,6 +5,11 @@ threads submit work through a queue and wait for its result; the thread publishe
 state and observation into lock-protected slots. Clocks: "paused" (physics advances only while
 a step executes) and "realtime" (a background loop advances physics at wall-clock rate, 20 Hz,
 while idle, and steps are paced to wall-clock time).
+
+Control hooks (`add_control_hook`) run on the stepping thread after every control period that
+advances physics: each 50 ms step of a running RobotStep, and each idle tick in realtime mode
+(never while idle in paused mode, where the world is frozen). While a step runs, the thread also
+re-renders the cameras at `publish_hz` (sim time) into the `latest_observation()` slot.
 """
 
 from __future__ import annotations
@@ -21,7 +26,7 @@ from numpy.typing import NDArray
 
 from harness.robot import ActionOutcome, CancelToken, RobotStep
 from harness.state import CameraFrame, CameraModel, Observation, RobotState
-from sim.armsim import CONTROL_DT, ArmSim
+from sim.armsim import CONTROL_DT, ArmSim, ControlHookError
 from sim.cameras import CAMERA_NAMES, DEFAULT_SIZE, camera_model
 from sim.errors import SimClosed, UnknownObject
 from sim.motion import MotionExecutor, SpeedLimits
@@ -30,6 +35,9 @@ from sim.world import WorldSnapshot, build_snapshot, set_object_pose
 
 T = TypeVar("T")
 Clock = Literal["paused", "realtime"]
+ControlHook = Callable[[ArmSim], None]
+
+__all__ = ["Clock", "ControlHook", "ControlHookError", "SimRobot"]
 
 
 class SimRobot:
@@ -45,9 +53,13 @@ class SimRobot:
         image_size: tuple[int, int] = DEFAULT_SIZE,
         depth: bool = False,
         cameras: Sequence[str] = CAMERA_NAMES,
+        publish_hz: float = 5.0,
     ) -> None:
         if clock not in ("paused", "realtime"):
             raise ValueError(f"clock must be 'paused' or 'realtime', not {clock!r}")
+        if not publish_hz >= 0.0:
+            raise ValueError(f"publish_hz must be >= 0 (0 disables publishing during motion), not {publish_hz!r}")
+        self.publish_hz = float(publish_hz)
         self.name = name
         self.clock: Clock = clock
         self.scene = scene if isinstance(scene, Scene) else build_scene(list(scene))
@@ -64,6 +76,11 @@ class SimRobot:
         self._cams: list[CameraModel] = []
         self._t_sim = 0.0
         self._error: BaseException | None = None
+        self._hooks: tuple[ControlHook, ...] = ()
+        self._hook_errors: list[ControlHookError] = []
+        self._idle_fault: ControlHookError | None = None  # a hook failed while idle: the next step reports it
+        self._executing = False  # stepping-thread only
+        self._last_render_t = -1e9  # sim time of the last render (stepping-thread only)
         ready: Future[None] = Future()
         self._thread = threading.Thread(target=self._main, args=(ready,), name=f"{name}-sim", daemon=True)
         self._thread.start()
@@ -76,7 +93,7 @@ class SimRobot:
             self._exec = MotionExecutor(self._sim, self.speeds, self._halt)
             if self.clock == "realtime":
                 self._sim.pace = self._pace
-            self._sim.after_tick = self._publish
+            self._sim.after_tick = self._after_tick
             self._next_tick = time.monotonic()
             self._publish()
         except BaseException as exc:  # noqa: BLE001 - handed to the constructor
@@ -91,7 +108,10 @@ class SimRobot:
                 except queue.Empty:
                     self._pace()
                     self._sim.physics_step()
-                    self._publish()
+                    try:
+                        self._after_tick()
+                    except ControlHookError as exc:
+                        self._idle_fault = exc
                     continue
                 if job is None:
                     break
@@ -121,6 +141,44 @@ class SimRobot:
             self._state = state
             self._t_sim = float(self._sim.data.time)
 
+    def _after_tick(self) -> None:
+        """After each control period that advanced physics: hooks, then state (and, while a step
+        runs, a camera render every 1/publish_hz s of sim time). Raises ControlHookError after
+        publishing if a hook failed; the failed hook is removed so it cannot fail every tick."""
+        sim = self._sim
+        failure: ControlHookError | None = None
+        for hook in self._hooks:
+            try:
+                hook(sim)
+            except Exception as exc:  # noqa: BLE001 - recorded, then reported to the step's caller
+                name = getattr(hook, "__qualname__", None) or repr(hook)
+                failure = ControlHookError(
+                    f"{self.name}: control hook {name} failed at t_sim={float(sim.data.time):.2f} s "
+                    f"({type(exc).__name__}: {exc}); the hook was removed")
+                failure.__cause__ = exc
+                with self._lock:
+                    self._hooks = tuple(h for h in self._hooks if h is not hook)
+                    self._hook_errors.append(failure)
+                break
+        self._publish()
+        due = self.publish_hz > 0.0 and float(sim.data.time) - self._last_render_t >= 1.0 / self.publish_hz - 1e-6
+        if self._executing and due:
+            self._render(sim, mark=False)
+        if failure is not None:
+            raise failure
+
+    def _run_step(self, step: RobotStep, cancel: CancelToken) -> ActionOutcome:
+        if self._idle_fault is not None:
+            fault, self._idle_fault = self._idle_fault, None
+            st = self._sim.robot_state()
+            return ActionOutcome("fault", (0.0, 0.0, 0.0), 0.0, st.gripper_width_mm, st.holding, 0.0,
+                                 f"{fault} (while idle, before this step)")
+        self._executing = True
+        try:
+            return self._exec.execute(step, cancel)
+        finally:
+            self._executing = False
+
     def _fail_pending(self) -> None:
         while True:
             try:
@@ -130,7 +188,9 @@ class SimRobot:
             if job is not None:
                 job[1].set_exception(SimClosed(f"{self.name}: simulation thread stopped"))
 
-    def _render(self, sim: ArmSim) -> Observation:
+    def _render(self, sim: ArmSim, mark: bool = True) -> Observation:
+        """Render every camera and publish the observation; `mark` resets the moved/rotated
+        baseline of RobotState (observe() does; background publishing does not)."""
         t_sim, t_wall = float(sim.data.time), time.time()
         frames: dict[str, CameraFrame] = {}
         cams = []
@@ -141,7 +201,9 @@ class SimRobot:
             depth = sim.rig.depth(sim.data, cam, self.image_size) if self.depth else None
             frames[cam] = CameraFrame(camera=model, rgb=rgb, t_sim=t_sim, t_wall=t_wall, depth=depth)
         state = sim.robot_state()
-        sim.mark_observed()
+        if mark:
+            sim.mark_observed()
+        self._last_render_t = t_sim
         obs = Observation(frames=frames, state=state, t_wall=t_wall, t_sim=t_sim)
         with self._lock:
             self._obs, self._cams = obs, cams
@@ -162,9 +224,40 @@ class SimRobot:
         return self.run_on_sim_thread(self._render)
 
     def latest_observation(self) -> Observation | None:
-        """The last published observation, without rendering (for monitors and dashboards)."""
+        """The last published observation, without rendering (for monitors and dashboards).
+        While a step runs it is at most 1/publish_hz s (sim time) old."""
         with self._lock:
             return self._obs
+
+    def observe_latest(self, max_age_s: float) -> Observation:
+        """The latest published observation if it is at most `max_age_s` of sim time old, else a
+        fresh `observe()` (which waits for a running step to finish). Unlike observe(), a
+        published observation does not reset the moved/rotated baseline of RobotState."""
+        with self._lock:
+            obs, now = self._obs, self._t_sim
+        if obs is not None and now - obs.t_sim <= max_age_s:
+            return obs
+        return self.observe()
+
+    def add_control_hook(self, fn: ControlHook) -> None:
+        """Run `fn(sim)` on the stepping thread after every control period (50 ms) that advances
+        physics: during a running step, and on idle ticks in realtime mode; never while idle in
+        paused mode. Hooks run in registration order before the state is published and may mutate
+        the world directly (e.g. `sim.world.set_object_pose(sim_arg, ...)`). They must be quick and
+        must not call this SimRobot's blocking methods. If a hook raises, it is removed, the error
+        is recorded (`hook_errors()`), and the running step ends as a "fault" outcome whose message
+        names the hook (an idle failure is reported by the next step)."""
+        with self._lock:
+            self._hooks = (*self._hooks, fn)
+
+    def remove_control_hook(self, fn: ControlHook) -> None:
+        with self._lock:
+            self._hooks = tuple(h for h in self._hooks if h is not fn)
+
+    def hook_errors(self) -> list[ControlHookError]:
+        """Every control hook failure so far (each also ended a step as a "fault")."""
+        with self._lock:
+            return list(self._hook_errors)
 
     def state(self) -> RobotState:
         with self._lock:
@@ -177,7 +270,7 @@ class SimRobot:
 
     def execute(self, step: RobotStep, cancel: CancelToken) -> ActionOutcome:
         self._halt.clear()
-        return self.run_on_sim_thread(lambda sim: self._exec.execute(step, cancel), timeout=None)
+        return self.run_on_sim_thread(lambda sim: self._run_step(step, cancel), timeout=None)
 
     def halt(self) -> None:
         """Freeze the arm at once: the running step stops at its next control period."""

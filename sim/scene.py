@@ -2,7 +2,8 @@
 
 A scene is described by placements (catalog name, instance name, x_mm, y_mm, yaw_deg) in the
 robot base frame; the table top is the z = 0 plane and the robot stands on it at the origin.
-Objects get free joints (physical grasps); receivers are static mocap bodies.
+Objects get free joints (physical grasps); receivers are static mocap bodies. Placements whose
+footprint circles (`footprint_radius_mm`) overlap are rejected with a SceneError.
 """
 
 from __future__ import annotations
@@ -66,6 +67,28 @@ class Scene:
             return self.items[name]
         except KeyError:
             raise UnknownObject(f"unknown scene object {name!r}; valid: {', '.join(sorted(self.items))}") from None
+
+
+def footprint_radius_mm(entry: CatalogEntry) -> float:
+    """The radius of a circle around the item's footprint on the table: exact for cylinders and
+    round receivers, the circumscribed circle of the half extents otherwise (conservative)."""
+    hx, hy, _ = entry.half_extents_mm
+    if entry.round_inner or (len(entry.parts) == 1 and entry.parts[0].shape == "cylinder"):
+        return max(hx, hy)
+    return math.hypot(hx, hy)
+
+
+def check_overlaps(placements: Sequence[Placement]) -> None:
+    """Raise SceneError naming the first two placements whose footprint circles overlap."""
+    circles = [(p, footprint_radius_mm(get_entry(p.catalog))) for p in placements]
+    for i, (a, ra) in enumerate(circles):
+        for b, rb in circles[i + 1:]:
+            gap = math.hypot(a.x_mm - b.x_mm, a.y_mm - b.y_mm) - ra - rb
+            if gap < 0.0:
+                raise SceneError(
+                    f"placements {a.name!r} ({a.catalog} at {a.x_mm:.0f}, {a.y_mm:.0f} mm) and {b.name!r} "
+                    f"({b.catalog} at {b.x_mm:.0f}, {b.y_mm:.0f} mm) overlap: their footprint circles "
+                    f"(r {ra:.0f} and {rb:.0f} mm) intersect by {-gap:.0f} mm")
 
 
 def _yaw_quat(yaw_deg: float) -> list[float]:
@@ -139,8 +162,10 @@ def build_spec(placements: list[Placement] | tuple[Placement, ...]) -> mujoco.Mj
 
 
 def build_scene(placements: Sequence[Placement | tuple[str, str, float, float, float]]) -> Scene:
-    """Compile a scene from placements (Placement objects or plain 5-tuples)."""
+    """Compile a scene from placements (Placement objects or plain 5-tuples). Raises SceneError
+    for duplicate names or overlapping footprints."""
     pl = tuple(p if isinstance(p, Placement) else Placement(*p) for p in placements)
+    check_overlaps(pl)
     model = build_spec(pl).compile()
     items: dict[str, SceneItem] = {}
     for p in pl:

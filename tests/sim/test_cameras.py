@@ -15,7 +15,7 @@ SIZE = (320, 240)
 
 @pytest.fixture(scope="module")
 def arm() -> ArmSim:
-    scene = build_scene([("alphabet_soup", "soup", 420, 120, 0), ("cream_cheese", "cheese", 500, -150, 30),
+    scene = build_scene([("alphabet_soup", "soup", 420, 120, 0), ("cream_cheese", "cheese", 530, -140, 30),
                          ("basket", "basket", 350, -200, 0)])
     return ArmSim(scene)
 

@@ -12,10 +12,9 @@ from sim.scene import Placement, build_scene
 
 
 def full_scene() -> list[Placement]:
-    spots = [(300, -250), (300, -150), (300, -60), (300, 40), (300, 130), (300, 230), (560, -335), (560, 260),
-             (380, -290)]
+    spots = [(280, -400 + 100 * k) for k in range(len(OBJECT_NAMES))]  # footprint circles must not overlap
     out = [Placement(n, f"{n}_1", x, y, 15.0 * k) for k, (n, (x, y)) in enumerate(zip(OBJECT_NAMES, spots, strict=True))]
-    for k, (n, (x, y)) in enumerate(zip(RECEIVER_NAMES, [(450, -180), (450, 180), (650, 0), (750, -250)], strict=True)):
+    for k, (n, (x, y)) in enumerate(zip(RECEIVER_NAMES, [(520, -400), (520, -130), (520, 120), (560, 420)], strict=True)):
         out.append(Placement(n, f"{n}_1", x, y, 10.0 * k))
     return out
 

@@ -1,0 +1,174 @@
+"""SimRobot control hooks, observation publishing during motion, and scene overlap rejection."""
+
+from __future__ import annotations
+
+import threading
+import time
+from collections.abc import Iterator
+
+import numpy as np
+import pytest
+
+from harness.robot import CancelToken, TranslateStep, WaitStep
+from sim.armsim import CONTROL_DT, ArmSim
+from sim.errors import SceneError
+from sim.robot import SimRobot
+from sim.scene import Placement, build_scene
+from sim.world import set_object_pose
+
+SCENE = [("butter", "butter", 420, 150, 0), ("plate", "plate", 450, -180, 0)]
+
+
+@pytest.fixture()
+def robot() -> Iterator[SimRobot]:
+    r = SimRobot(SCENE)
+    yield r
+    r.close()
+
+
+def test_hooks_run_once_per_control_step_and_never_while_idle_paused(robot: SimRobot) -> None:
+    times: list[float] = []
+    robot.add_control_hook(lambda sim: times.append(float(sim.data.time)))
+    t0 = robot.sim_time()
+    out = robot.execute(TranslateStep((0.0, 60.0, -40.0), 100.0), CancelToken())
+    assert out.status == "completed"
+    assert len(times) == round(out.duration_s / CONTROL_DT)
+    assert np.allclose(np.diff([t0, *times]), CONTROL_DT)
+    n = len(times)
+    time.sleep(0.2)  # paused: the world is frozen while idle, and so are the hooks
+    robot.snapshot()
+    robot.observe()
+    robot.set_object_pose("butter", 430.0, 160.0)
+    assert len(times) == n
+    robot.execute(WaitStep(0.25), CancelToken())
+    assert len(times) == n + 5
+
+
+def test_hooks_run_on_idle_ticks_in_realtime() -> None:
+    with SimRobot(SCENE, clock="realtime", publish_hz=0.0) as r:
+        ticks: list[float] = []
+
+        def hook(sim: ArmSim) -> None:
+            ticks.append(float(sim.data.time))
+
+        r.add_control_hook(hook)
+        time.sleep(0.35)
+        assert 4 <= len(ticks) <= 9  # ~20 Hz of wall time
+        assert np.allclose(np.diff(ticks), CONTROL_DT)
+        r.remove_control_hook(hook)
+        time.sleep(0.06)
+        n = len(ticks)
+        time.sleep(0.15)
+        assert len(ticks) == n
+
+
+def test_a_hook_may_move_objects(robot: SimRobot) -> None:
+    def hook(sim: ArmSim) -> None:
+        if sim.data.time > 0.5 and sim.data.xpos[sim.scene.item("butter").body_id][0] < 0.5:
+            set_object_pose(sim, "butter", 520.0, 100.0)
+
+    robot.add_control_hook(hook)
+    robot.execute(WaitStep(0.5), CancelToken())
+    b = robot.snapshot().obj("butter")
+    assert np.allclose(b.position_mm[:2], (520.0, 100.0), atol=1.0) and b.at_rest
+
+
+def test_a_failing_hook_ends_the_step_as_a_fault_and_is_removed(robot: SimRobot) -> None:
+    calls: list[int] = []
+
+    def broken_hook(sim: ArmSim) -> None:
+        calls.append(1)
+        if len(calls) == 3:
+            raise RuntimeError("boom")
+
+    robot.add_control_hook(broken_hook)
+    out = robot.execute(TranslateStep((0.0, 100.0, 0.0), 100.0), CancelToken())
+    assert out.status == "fault" and "broken_hook" in out.message and "RuntimeError: boom" in out.message
+    assert out.duration_s == pytest.approx(3 * CONTROL_DT) and out.moved_mm[1] < 30.0
+    errs = robot.hook_errors()
+    assert len(errs) == 1 and isinstance(errs[0].__cause__, RuntimeError)
+    assert robot.execute(WaitStep(0.2), CancelToken()).status == "completed"  # removed; the robot still works
+    assert len(calls) == 3
+
+
+def test_a_hook_failing_while_idle_is_reported_by_the_next_step() -> None:
+    with SimRobot(SCENE, clock="realtime", publish_hz=0.0) as r:
+        def idle_hook(sim: ArmSim) -> None:
+            raise ValueError("bad state")
+
+        r.add_control_hook(idle_hook)
+        time.sleep(0.15)
+        out = r.execute(WaitStep(0.1), CancelToken())
+        assert out.status == "fault" and "idle_hook" in out.message and "while idle" in out.message
+        assert r.execute(WaitStep(0.1), CancelToken()).status == "completed"
+
+
+def test_observations_are_published_during_motion_at_publish_hz() -> None:
+    with SimRobot(SCENE, publish_hz=5.0) as r:
+        r.observe()  # the first render creates the renderers
+        seen: list[float] = []
+
+        def watch(sim: ArmSim) -> None:
+            obs = r.latest_observation()
+            assert obs is not None
+            if not seen or obs.t_sim != seen[-1]:
+                seen.append(obs.t_sim)
+
+        r.add_control_hook(watch)
+        t0 = r.sim_time()
+        out = r.execute(TranslateStep((0.0, 0.0, -100.0), 100.0), CancelToken())
+        assert out.status == "completed" and out.duration_s > 1.0
+        published = seen[1:]  # seen[0] is the observe() above
+        assert seen[0] == pytest.approx(t0)
+        assert len(published) == pytest.approx(out.duration_s * 5.0, abs=1.0)
+        assert np.allclose(np.diff([t0, *published]), 0.2, atol=1e-6)
+        obs = r.latest_observation()
+        assert obs is not None and set(obs.frames) == {"front", "side", "wrist"}
+        assert obs.state.tool_pos_mm[2] < 360.0 - 60.0 and obs.frames["wrist"].t_sim == obs.t_sim
+        assert r.state().moved_mm[2] == pytest.approx(-100.0, abs=2.0)  # publishing keeps observe()'s baseline
+
+
+def test_publishing_disabled() -> None:
+    with SimRobot(SCENE, publish_hz=0.0) as r:
+        r.execute(WaitStep(0.5), CancelToken())
+        assert r.latest_observation() is None
+
+
+def test_observe_latest_uses_the_published_frame_when_fresh_enough() -> None:
+    with SimRobot(SCENE, publish_hz=5.0) as r:
+        r.execute(WaitStep(0.3), CancelToken())  # renders at +0.05 and +0.25
+        published = r.latest_observation()
+        assert published is not None and r.sim_time() - published.t_sim == pytest.approx(0.05)
+        assert r.observe_latest(0.1) is published
+        fresh = r.observe_latest(0.01)
+        assert fresh is not published and fresh.t_sim == pytest.approx(r.sim_time())
+
+
+def test_observe_latest_does_not_wait_for_the_running_step() -> None:
+    with SimRobot(SCENE, publish_hz=5.0) as r:
+        r.observe()
+        got: list[tuple[float, float]] = []
+
+        def reader() -> None:
+            while r.sim_time() < 0.9:
+                time.sleep(0.001)
+            obs = r.observe_latest(0.5)
+            got.append((obs.t_sim, r.sim_time()))
+
+        th = threading.Thread(target=reader)
+        th.start()
+        out = r.execute(WaitStep(3.0), CancelToken())
+        th.join()
+        t_obs, t_now = got[0]
+        assert out.status == "completed" and t_now < out.duration_s  # answered while the step ran
+        assert 0.0 <= t_now - t_obs <= 0.5
+
+
+def test_overlapping_placements_are_rejected_by_name() -> None:
+    with pytest.raises(SceneError, match=r"'cheese'.*'tray'.*overlap"):
+        build_scene([Placement("cream_cheese", "cheese", 420, 0), Placement("wooden_tray", "tray", 450, 150)])
+    with pytest.raises(SceneError, match=r"'soup' .*'soup2'"):
+        build_scene([("alphabet_soup", "soup", 420, 0, 0), ("alphabet_soup", "soup2", 470, 0, 0)])
+    # round items use their true radius: a soup can 27 mm + bowl 86 mm at 115 mm apart is fine
+    scene = build_scene([("alphabet_soup", "soup", 420, 0, 0), ("bowl", "bowl", 420, 115, 0)])
+    assert set(scene.items) == {"soup", "bowl"}
