@@ -1,6 +1,10 @@
 """Tasks and suites: data plus success predicates over simulator state."""
 
+# registration order: the base suite first
+# isort: off
 from sim.tasks import pick_place as _pick_place  # noqa: F401  (registers the tasks)
+from sim.tasks import adaptive as _adaptive  # noqa: F401  (registers the scene- and prompt-shift tasks)
+# isort: on
 from sim.tasks.layout import Placement
 from sim.tasks.registry import TASKS, UnknownTask, get_task, list_tasks, register, suites
 from sim.tasks.spec import TaskSpec

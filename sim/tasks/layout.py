@@ -27,6 +27,10 @@ class Region:
 RECEIVER_REGION = Region((400.0, 470.0), (150.0, 210.0))
 TARGET_REGION = Region((340.0, 480.0), (-200.0, -70.0))
 DISTRACTOR_REGION = Region((300.0, 560.0), (-260.0, 260.0))
+# Two-receiver layouts (prompt shift): one receiver on each side, the target in front of the robot.
+PAIR_RECEIVER_REGION = Region((460.0, 510.0), (165.0, 200.0))
+PAIR_TARGET_REGION = Region((320.0, 360.0), (-30.0, 30.0))
+PAIR_CLEARANCE_MM = 15.0
 
 
 def footprint_radius_mm(catalog: str) -> float:
@@ -35,15 +39,29 @@ def footprint_radius_mm(catalog: str) -> float:
 
 
 def sample_layout(seed: int, target: str, receiver: str, distractors: tuple[str, ...],
-                  yaw_jitter_deg: float = 15.0, clearance_mm: float = 25.0) -> list[Placement]:
+                  yaw_jitter_deg: float = 15.0, clearance_mm: float = 25.0, *,
+                  second_receiver: str | None = None, extra_targets: tuple[str, ...] = ()) -> list[Placement]:
     """Place receiver, target and distractors without overlaps. The receiver's side (left or
-    right of the robot) and every pose follow from `seed`, so a seed reproduces a scene."""
+    right of the robot) and every pose follow from `seed`, so a seed reproduces a scene.
+
+    `second_receiver` (prompt-shift tasks that redirect the destination): the two receivers go
+    to opposite sides and the target between them, in front of the robot, with a smaller
+    clearance. `extra_targets` (objects an intervention may make the target) are sampled from
+    the target's region right after it. Without either, layouts are exactly as before."""
     rng = np.random.default_rng(seed)
     flip = bool(rng.integers(0, 2))
-    rec_region = RECEIVER_REGION.mirrored() if flip else RECEIVER_REGION
-    tgt_region = TARGET_REGION.mirrored() if flip else TARGET_REGION
     placed: list[Placement] = []
-    plan = [(receiver, rec_region, 0.0), (target, tgt_region, yaw_jitter_deg)]
+    if second_receiver is None:
+        rec_region = RECEIVER_REGION.mirrored() if flip else RECEIVER_REGION
+        tgt_region = TARGET_REGION.mirrored() if flip else TARGET_REGION
+        plan = [(receiver, rec_region, 0.0), (target, tgt_region, yaw_jitter_deg)]
+    else:
+        clearance_mm = min(clearance_mm, PAIR_CLEARANCE_MM)
+        near, far = (PAIR_RECEIVER_REGION.mirrored(), PAIR_RECEIVER_REGION) if flip else \
+            (PAIR_RECEIVER_REGION, PAIR_RECEIVER_REGION.mirrored())
+        tgt_region = PAIR_TARGET_REGION
+        plan = [(receiver, near, 0.0), (second_receiver, far, 0.0), (target, tgt_region, yaw_jitter_deg)]
+    plan += [(e, tgt_region, yaw_jitter_deg) for e in extra_targets]
     plan += [(d, DISTRACTOR_REGION, yaw_jitter_deg) for d in distractors]
     for catalog, region, jitter in plan:
         placed.append(_sample_one(rng, catalog, region, jitter, placed, clearance_mm))

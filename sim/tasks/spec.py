@@ -5,6 +5,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 from sim.catalog import get_entry
+from sim.tasks.interventions import InterventionSpec
 from sim.tasks.layout import Placement, sample_layout
 from sim.tasks.predicates import Relation
 
@@ -16,6 +17,10 @@ class TaskSpec:
     `target` and `receiver` are catalog names (and instance names in the scene); `relation`
     says whether success means inside ("in") or on top of ("on") the receiver. `source` names
     the LIBERO task the task is modelled on.
+
+    Adaptive tasks (paper appendix F) add `interventions` (triggered scene or prompt shifts, see
+    sim.tasks.interventions), a `second_receiver` and `extra_targets` that the layout places
+    because an intervention can redirect the goal to them.
     """
 
     id: str
@@ -27,17 +32,41 @@ class TaskSpec:
     distractors: tuple[str, ...] = ()
     source: str = ""
     tags: tuple[str, ...] = field(default_factory=tuple)
+    interventions: tuple[InterventionSpec, ...] = ()
+    second_receiver: str | None = None
+    extra_targets: tuple[str, ...] = ()
 
     def __post_init__(self) -> None:
-        for name in (self.target, self.receiver, *self.distractors):
+        for name in self.items:
             get_entry(name)  # raises with the valid names
         if get_entry(self.target).kind != "object":
             raise ValueError(f"task {self.id}: target {self.target!r} is not a graspable object")
         if get_entry(self.receiver).kind != "receiver":
             raise ValueError(f"task {self.id}: receiver {self.receiver!r} is not a receiver")
+        if self.second_receiver is not None and get_entry(self.second_receiver).kind != "receiver":
+            raise ValueError(f"task {self.id}: second receiver {self.second_receiver!r} is not a receiver")
+        for name in self.extra_targets:
+            if get_entry(name).kind != "object":
+                raise ValueError(f"task {self.id}: extra target {name!r} is not a graspable object")
+        if len(set(self.items)) != len(self.items):
+            raise ValueError(f"task {self.id}: an item appears twice in {self.items}")
+        for iv in self.interventions:
+            missing = iv.items() - set(self.items)
+            if missing:
+                raise ValueError(f"task {self.id}: intervention {iv.describe()!r} names {sorted(missing)}, "
+                                 f"which the layout does not place")
+
+    @property
+    def items(self) -> tuple[str, ...]:
+        """Every catalog item the layout places (instance names equal catalog names)."""
+        second = (self.second_receiver,) if self.second_receiver else ()
+        return (self.target, self.receiver, *second, *self.extra_targets, *self.distractors)
 
     def layout(self, seed: int) -> list[Placement]:
-        return sample_layout(seed, self.target, self.receiver, self.distractors)
+        if self.second_receiver is None and not self.extra_targets:
+            return sample_layout(seed, self.target, self.receiver, self.distractors)
+        return sample_layout(seed, self.target, self.receiver, self.distractors,
+                             second_receiver=self.second_receiver, extra_targets=self.extra_targets)
 
     def describe(self) -> dict[str, object]:
         return {
@@ -49,4 +78,5 @@ class TaskSpec:
             "relation": self.relation,
             "distractors": list(self.distractors),
             "source": self.source,
+            "interventions": [iv.describe() for iv in self.interventions],
         }
