@@ -9,6 +9,7 @@ Operator commands go straight down the worker's command pipe; the worker acknowl
 from __future__ import annotations
 
 import contextlib
+import logging
 import multiprocessing as mp
 import queue
 import signal
@@ -24,6 +25,7 @@ from server.runner.persist import Persister
 from server.runner.worker import run_worker
 from server.store import EpisodeRow, Store
 
+log = logging.getLogger("motormind.runner")
 Publish = Callable[[str, list[dict[str, Any]]], None]
 
 
@@ -134,10 +136,22 @@ class JobRunner:
                 free = self.max_concurrency - len(self._workers)
             if free <= 0:
                 continue
-            for ep in self.store.next_queued(free):
+            try:
+                queued = self.store.next_queued(free)
+            except Exception:
+                log.exception("reading the queue failed")
+                continue
+            for ep in queued:
                 if self._closing.is_set():
                     return
-                self._launch(ep)
+                try:
+                    self._launch(ep)
+                except Exception as err:
+                    log.exception("starting a worker for episode %s failed", ep.id)
+                    with self._lock:
+                        self._workers.pop(ep.id, None)
+                    self.store.finish_episode(ep.id, "failed", None, "worker_start_failed", f"{type(err).__name__}: {err}")
+                    self.store.refresh_job(ep.job_id)
 
     def _launch(self, ep: EpisodeRow) -> None:
         job = self.store.get_job(ep.job_id)
