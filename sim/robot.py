@@ -9,11 +9,14 @@ while idle, and steps are paced to wall-clock time).
 Control hooks (`add_control_hook`) run on the stepping thread after every control period that
 advances physics: each 50 ms step of a running RobotStep, and each idle tick in realtime mode
 (never while idle in paused mode, where the world is frozen). While a step runs, the thread also
-re-renders the cameras at `publish_hz` (sim time) into the `latest_observation()` slot.
+re-renders the cameras at `publish_hz` (sim time) into the `latest_observation()` slot, as long
+as someone reads that slot (a read within the last `publish_demand_s` wall seconds; None: always):
+three 320x240 renders cost ~28 ms, which would otherwise slow paused batch runs ~2.5x for nobody.
 """
 
 from __future__ import annotations
 
+import math
 import queue
 import threading
 import time
@@ -54,12 +57,16 @@ class SimRobot:
         depth: bool = False,
         cameras: Sequence[str] = CAMERA_NAMES,
         publish_hz: float = 5.0,
+        publish_demand_s: float | None = 2.0,
     ) -> None:
         if clock not in ("paused", "realtime"):
             raise ValueError(f"clock must be 'paused' or 'realtime', not {clock!r}")
         if not publish_hz >= 0.0:
             raise ValueError(f"publish_hz must be >= 0 (0 disables publishing during motion), not {publish_hz!r}")
         self.publish_hz = float(publish_hz)
+        self.publish_demand_s = publish_demand_s
+        self._read_at = -math.inf  # wall (monotonic) time of the last latest_observation()/observe_latest()
+        self._published = 0
         self.name = name
         self.clock: Clock = clock
         self.scene = scene if isinstance(scene, Scene) else build_scene(list(scene))
@@ -162,8 +169,10 @@ class SimRobot:
                 break
         self._publish()
         due = self.publish_hz > 0.0 and float(sim.data.time) - self._last_render_t >= 1.0 / self.publish_hz - 1e-6
-        if self._executing and due:
+        wanted = self.publish_demand_s is None or time.monotonic() - self._read_at <= self.publish_demand_s
+        if self._executing and due and wanted:
             self._render(sim, mark=False)
+            self._published += 1
         if failure is not None:
             raise failure
 
@@ -225,7 +234,9 @@ class SimRobot:
 
     def latest_observation(self) -> Observation | None:
         """The last published observation, without rendering (for monitors and dashboards).
-        While a step runs it is at most 1/publish_hz s (sim time) old."""
+        While a step runs it is at most 1/publish_hz s (sim time) old once readers keep asking
+        (see `publish_demand_s`; the first read after a quiet spell may be older)."""
+        self._read_at = time.monotonic()
         with self._lock:
             return self._obs
 
@@ -233,11 +244,17 @@ class SimRobot:
         """The latest published observation if it is at most `max_age_s` of sim time old, else a
         fresh `observe()` (which waits for a running step to finish). Unlike observe(), a
         published observation does not reset the moved/rotated baseline of RobotState."""
+        self._read_at = time.monotonic()
         with self._lock:
             obs, now = self._obs, self._t_sim
         if obs is not None and now - obs.t_sim <= max_age_s:
             return obs
         return self.observe()
+
+    @property
+    def published_frames(self) -> int:
+        """How many observations the stepping thread rendered in the background so far."""
+        return self._published
 
     def add_control_hook(self, fn: ControlHook) -> None:
         """Run `fn(sim)` on the stepping thread after every control period (50 ms) that advances

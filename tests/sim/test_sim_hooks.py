@@ -130,12 +130,29 @@ def test_observations_are_published_during_motion_at_publish_hz() -> None:
 
 def test_publishing_disabled() -> None:
     with SimRobot(SCENE, publish_hz=0.0) as r:
-        r.execute(WaitStep(0.5), CancelToken())
         assert r.latest_observation() is None
+        r.execute(WaitStep(0.5), CancelToken())
+        assert r.latest_observation() is None and r.published_frames == 0
+
+
+def test_publishing_only_while_someone_reads() -> None:
+    with SimRobot(SCENE, publish_hz=5.0, publish_demand_s=0.5) as r:
+        r.execute(WaitStep(1.0), CancelToken())
+        assert r.published_frames == 0  # nobody asked: no renders
+        r.latest_observation()
+        r.execute(WaitStep(1.0), CancelToken())
+        assert r.published_frames == 5
+        time.sleep(0.6)
+        r.execute(WaitStep(1.0), CancelToken())
+        assert r.published_frames == 5  # the reader went quiet
+    with SimRobot(SCENE, publish_hz=10.0, publish_demand_s=None) as r:
+        r.execute(WaitStep(1.0), CancelToken())
+        assert r.published_frames == 10  # always
 
 
 def test_observe_latest_uses_the_published_frame_when_fresh_enough() -> None:
     with SimRobot(SCENE, publish_hz=5.0) as r:
+        assert r.latest_observation() is None  # a reader: publishing starts
         r.execute(WaitStep(0.3), CancelToken())  # renders at +0.05 and +0.25
         published = r.latest_observation()
         assert published is not None and r.sim_time() - published.t_sim == pytest.approx(0.05)
@@ -147,6 +164,7 @@ def test_observe_latest_uses_the_published_frame_when_fresh_enough() -> None:
 def test_observe_latest_does_not_wait_for_the_running_step() -> None:
     with SimRobot(SCENE, publish_hz=5.0) as r:
         r.observe()
+        r.latest_observation()  # a reader is about
         got: list[tuple[float, float]] = []
 
         def reader() -> None:
