@@ -42,7 +42,8 @@ def create_app(settings: Settings | None = None) -> FastAPI:
                         interrupted, jobs_waiting)
         bus = EventBus(settings.ws_max_pending)
         bus.bind(asyncio.get_running_loop())
-        runner = JobRunner(store, bus.publish_threadsafe, settings.max_concurrency, settings.frame_min_interval_s)
+        runner = JobRunner(store, bus.publish_threadsafe, settings.max_concurrency, settings.frame_min_interval_s,
+                           str(settings.data_dir.resolve()))
         app.state.service = Service(settings, store, bus, runner, revision)
         runner.start()
         runner.wake()

@@ -51,27 +51,16 @@ def instruction(task_id: str) -> str:
 
 def backends() -> list[dict[str, Any]]:
     from harness.vlm import registry
+    from server.backend_spec import BACKEND_NAMES
 
-    found = {b.name: {"name": b.name, "description": b.description, "is_oracle": b.is_oracle}
-             for b in registry.available()}
-    found.setdefault("oracle", {"name": "oracle", "description": ORACLE_DESCRIPTION, "is_oracle": True})
-    return [found[k] for k in sorted(found)]
+    described = {b.name: b.description for b in registry.available()}
+    described["oracle"] = ORACLE_DESCRIPTION
+    return [{"name": n, "description": described.get(n, n), "is_oracle": n == "oracle"} for n in BACKEND_NAMES]
 
 
-def check_backend(name: str, settings: dict[str, Any]) -> None:
-    """Raise ValueError if `name` is unknown or rejects `settings` (without calling the model)."""
-    names = [b["name"] for b in backends()]
-    if name not in names:
-        raise ValueError(f"unknown backend {name!r}; backends: {', '.join(names)}")
-    if name == "oracle":
-        return
-    from harness.errors import HarnessError
-    from harness.vlm import registry
+def safe_relative(path: str) -> bool:
+    """A request-supplied file name: relative, no `..`, no NUL (resolved under the data directory)."""
+    from pathlib import PurePosixPath
 
-    try:
-        backend = registry.create(name, **settings)
-    except (HarnessError, Exception) as err:  # any refusal is the caller's bad input
-        raise ValueError(f"backend {name!r} rejected its settings: {err}") from None
-    close = getattr(backend, "close", None)
-    if callable(close):
-        close()
+    p = PurePosixPath(path)
+    return bool(path) and "\x00" not in path and not p.is_absolute() and ".." not in p.parts and "\\" not in path

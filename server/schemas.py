@@ -8,6 +8,7 @@ from pydantic import BaseModel, ConfigDict, Field, field_validator, model_valida
 
 from harness.config import ABLATIONS, Budgets
 from harness.events import Event
+from server.backend_spec import BackendSpec
 
 JobStatus = Literal["queued", "running", "finished", "cancelled", "interrupted"]
 EpisodeStatus = Literal["queued", "running", "finished", "stopped", "failed", "interrupted"]
@@ -22,20 +23,6 @@ MAX_SEED = 2**31 - 1
 MAX_EPISODES = 10_000
 
 
-class BackendSpec(BaseModel):
-    """A VLM backend by registry name; other fields are that backend's settings (e.g. `openai`:
-    base_url, model). `latency_s` adds think time before each call (demos, load tests)."""
-
-    model_config = ConfigDict(extra="allow", json_schema_extra={"examples": [
-        {"name": "oracle"}, {"name": "openai", "base_url": "http://127.0.0.1:8001/v1", "model": "qwen2.5-vl-7b"}]})
-
-    name: str = Field(default="oracle", pattern=NAME_PATTERN)
-    latency_s: float = Field(default=0.0, ge=0, le=10)
-
-    def settings(self) -> dict[str, Any]:
-        return dict(self.model_extra or {})
-
-
 class JobCreate(BaseModel):
     """One episode per (task, seed). A suite name stands for all its tasks."""
 
@@ -45,7 +32,10 @@ class JobCreate(BaseModel):
 
     tasks: list[str] = Field(min_length=1, max_length=200, description="task ids or suite names")
     seeds: list[int] = Field(default=[0], min_length=1, max_length=1000)
-    backend: BackendSpec = BackendSpec()
+    backend: BackendSpec = Field(default=BackendSpec(), description=(
+        "the model backend and its settings (`oracle`: privileged simulator state, a test/demo backend; "
+        "`openai`: any OpenAI-compatible server; `replay`: recorded exchanges). Recording and replay "
+        "files are paths relative to the server's data directory"))
     clock: Literal["paused", "realtime"] = "paused"
     ablations: list[Ablation] = Field(default=[], max_length=len(ABLATIONS))
     budgets: Budgets | None = None
@@ -89,7 +79,7 @@ class Progress(BaseModel):
 class JobOut(BaseModel):
     model_config = ConfigDict(json_schema_extra={"examples": [
         {"id": "3f2a9c0d1b2e4f56", "status": "running", "created_at": 1.7e9, "updated_at": 1.7e9,
-         "tasks": ["put_ketchup_in_basket"], "seeds": [0, 1, 2], "backend": {"name": "oracle", "latency_s": 0.0},
+         "tasks": ["put_ketchup_in_basket"], "seeds": [0, 1, 2], "backend": {"name": "oracle"},
          "clock": "paused", "ablations": [], "progress": {"total": 3, "finished": 1, "running": 1, "queued": 1,
                                                           "done": 1, "successes": 1, "success_rate": 1.0},
          "episode_ids": ["a1", "a2", "a3"]}]})

@@ -29,11 +29,12 @@ class Service:
 
     # ---- jobs ---------------------------------------------------------------------------
     def submit(self, body: JobCreate, idempotency_key: str | None) -> tuple[JobOut, bool]:
-        if body.backend.name != "oracle" or body.backend.settings():
-            try:
-                catalog.check_backend(body.backend.name, body.backend.settings())
-            except ValueError as err:
-                raise BadField(("body", "backend"), str(err)) from None
+        for name in ("replay_from", "record_to"):
+            value = getattr(body.backend, name)
+            if value is not None and not catalog.safe_relative(value):
+                raise BadField(("body", "backend", name), "must be a relative path inside the data directory")
+        if body.backend.name == "replay" and not body.backend.replay_from:
+            raise BadField(("body", "backend", "replay_from"), "the replay backend needs replay_from")
         spec = body.model_dump(mode="json")
         digest = hashlib.sha256(json.dumps(spec, sort_keys=True).encode()).hexdigest()
         if idempotency_key is not None:

@@ -53,8 +53,9 @@ def exit_reason(code: int | None) -> str:
 
 
 class JobRunner:
-    def __init__(self, store: Store, publish: Publish, max_concurrency: int, frame_min_interval_s: float = 0.5) -> None:
-        self.store = store
+    def __init__(self, store: Store, publish: Publish, max_concurrency: int, frame_min_interval_s: float = 0.5,
+                 data_dir: str = ".motormind") -> None:
+        self.store, self.data_dir = store, data_dir
         self.max_concurrency = max_concurrency
         self._ctx = mp.get_context("spawn")
         self._workers: dict[str, Worker] = {}
@@ -158,6 +159,7 @@ class JobRunner:
         spec = dict(job.spec if job else {})
         worker_spec = {"episode_id": ep.id, "task": ep.task, "seed": ep.seed, "clock": spec.get("clock", "paused"),
                        "backend": spec.get("backend") or {"name": "oracle"},
+                       "data_dir": self.data_dir,
                        "config": {"ablations": list(spec.get("ablations") or []), "budgets": spec.get("budgets") or {}}}
         out_r, out_w = self._ctx.Pipe(duplex=False)
         cmd_r, cmd_w = self._ctx.Pipe(duplex=False)

@@ -24,22 +24,10 @@ from typing import Any
 from harness.events import Event
 from harness.operator import OperatorChannel
 from harness.state import Observation
-from harness.vlm.protocol import VLM, T, VLMRequest, VLMResult
+from harness.vlm.protocol import VLM
 
 PARENT_GONE_EXIT = 75
 _STOP = object()
-
-
-class DelayedVLM:
-    """Adds a fixed think time before each call (a model's latency, for demos and load tests)."""
-
-    def __init__(self, inner: VLM, latency_s: float) -> None:
-        self.inner, self.latency_s = inner, latency_s
-        self.name, self.is_oracle = inner.name, inner.is_oracle
-
-    def call(self, request: VLMRequest[T]) -> VLMResult[T]:
-        time.sleep(self.latency_s)
-        return self.inner.call(request)
 
 
 def encode_jpeg(rgb: Any, quality: int = 80) -> bytes:
@@ -81,18 +69,19 @@ def _commands(cmd: Connection, operator: OperatorChannel, outbox: queue.Queue[An
             outbox.put(("ack", {"command": kind, "ok": False, "error": str(err)}))
 
 
-def make_backend(spec: dict[str, Any], env: Any) -> VLM:
-    name = spec.get("name", "oracle")
-    settings = {k: v for k, v in spec.items() if k not in ("name", "latency_s", "settings")}
-    settings.update(spec.get("settings") or {})
-    if name == "oracle":
-        backend: VLM = env.oracle()
-    else:
-        from harness.vlm import registry
+def make_backend(spec: dict[str, Any], env: Any, data_dir: str) -> VLM:
+    """The episode's VLM from the job's `BackendSpec`; file names are resolved under `data_dir`."""
+    from pathlib import Path
 
-        backend = registry.create(name, **settings)
-    latency = float(spec.get("latency_s") or 0.0)
-    return DelayedVLM(backend, latency) if latency > 0 else backend
+    from server.backend_spec import BackendSpec
+
+    fields = dict(spec)
+    for name in ("replay_from", "record_to"):
+        if fields.get(name):
+            path = Path(data_dir) / "recordings" / fields[name]
+            path.parent.mkdir(parents=True, exist_ok=True)
+            fields[name] = str(path)
+    return BackendSpec.model_validate(fields).build(env)
 
 
 def run_worker(spec: dict[str, Any], out: Connection, cmd: Connection) -> None:
@@ -118,7 +107,7 @@ def run_worker(spec: dict[str, Any], out: Connection, cmd: Connection) -> None:
 
         config = EpisodeConfig.model_validate(spec.get("config") or {})
         with TaskEnv(get_task(spec["task"]), seed=int(spec["seed"]), clock=spec.get("clock", "paused")) as env:
-            summary = env.run_episode(config, backend=make_backend(spec.get("backend") or {}, env), sinks=[sink],
+            summary = env.run_episode(config, backend=make_backend(spec.get("backend") or {}, env, spec["data_dir"]), sinks=[sink],
                                       operator=operator, frame_sink=frame_sink, episode_id=spec["episode_id"])
         outbox.put(("done", summary))
     except BaseException as err:

@@ -86,5 +86,5 @@ def live_server(data_dir: Path, **overrides: Any) -> Iterator[Live]:
         thread.join(30)
 
 
-SLOW_ORACLE = {"name": "oracle", "latency_s": 0.25}
+SLOW_ORACLE = {"name": "oracle", "oracle_latency_ms": 250}
 TASK = "put_ketchup_in_basket"

@@ -92,7 +92,9 @@ def test_list_and_filter_jobs_and_episodes(live: Live, finished: dict) -> None:
     ({"tasks": [TASK], "clock": "fast"}, ["body", "clock"]),
     ({"tasks": [TASK], "colour": "red"}, ["body", "colour"]),
     ({"tasks": []}, ["body", "tasks"]),
-    ({"tasks": [TASK], "backend": {"name": "gpt-magic"}}, ["body", "backend"]),
+    ({"tasks": [TASK], "backend": {"name": "gpt-magic"}}, ["body", "backend", "name"]),
+    ({"tasks": [TASK], "backend": {"name": "oracle", "record_to": "/etc/passwd"}}, ["body", "backend", "record_to"]),
+    ({"tasks": [TASK], "backend": {"name": "replay"}}, ["body", "backend", "replay_from"]),
 ])
 def test_bad_job_requests_get_field_errors(live: Live, body: dict, loc: list) -> None:
     r = live.http.post("/jobs", json=body)
@@ -150,16 +152,16 @@ def test_operator_commands_reach_the_episode_fast(live: Live) -> None:
 
 
 def test_cancel_then_resume_a_batch(live: Live) -> None:
-    job = live.submit({"tasks": [TASK], "seeds": [0, 1, 2, 3], "backend": SLOW_ORACLE})
+    job = live.submit({"tasks": [TASK], "seeds": [0, 1, 2], "backend": SLOW_ORACLE})
     live.wait_episode(job["episode_ids"][0], lambda e: e["status"] == "running")
     cancelled = live.http.post(f"/jobs/{job['id']}/cancel").json()
     assert cancelled["status"] == "cancelled"
     live.wait_episode(job["episode_ids"][0], lambda e: e["status"] == "stopped", 30)
-    assert live.episode(job["episode_ids"][3])["failure"] == "job_cancelled"
+    assert live.episode(job["episode_ids"][2])["failure"] == "job_cancelled"
     resumed = live.http.post(f"/jobs/{job['id']}/resume").json()
-    assert resumed["status"] in ("queued", "running") and resumed["progress"]["queued"] >= 2
+    assert resumed["status"] in ("queued", "running") and resumed["progress"]["queued"] >= 1
     done = live.wait_job(job["id"], ("finished",), 120)
-    assert done["progress"]["done"] == 4
+    assert done["progress"]["done"] == 3 and done["progress"]["finished"] >= 1
 
 
 def test_worker_killed_marks_episode_failed_and_server_keeps_serving(live: Live) -> None:

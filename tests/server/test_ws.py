@@ -22,7 +22,7 @@ def live(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Live]:
 
 
 def test_resume_from_a_sequence_number_without_gaps_or_duplicates(live: Live) -> None:
-    job = live.submit({"tasks": [TASK], "seeds": [0], "backend": {"name": "oracle", "latency_s": 0.1}})
+    job = live.submit({"tasks": [TASK], "seeds": [0], "backend": {"name": "oracle", "oracle_latency_ms": 100}})
     eid = job["episode_ids"][0]
     live.wait_episode(eid, lambda e: e["status"] == "running")
     url = f"{live.ws_base}/ws/episodes/{eid}"
