@@ -57,9 +57,7 @@ class Attempt:
                 if ep.operator.has_prompt():
                     return self._end("prompt_change", "", before)
                 if self.monitor and self.monitor.sync:
-                    self.monitor.motion_step("cycle start")  # the synchronous schedule checks inline
-                    if self.monitor.stop_alert:
-                        return self._end("monitor_stop", "", before)
+                    self.monitor.scene_check()  # the synchronous schedule: the periodic check blocks the loop
                 ep.cycles += 1
                 now = ep.observe()
                 alerts = self.monitor.evidence() if self.monitor else []

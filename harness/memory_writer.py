@@ -10,7 +10,7 @@ from __future__ import annotations
 import threading
 
 from harness.caller import RoleCaller
-from harness.errors import VLMError
+from harness.errors import HarnessError
 from harness.events import EventLog
 from harness.roles.memory import memory_request
 
@@ -72,7 +72,7 @@ class MemoryWriter:
             return
         try:
             note = self._caller.call(memory_request(instruction, plan, last, lines)).value
-        except VLMError as err:
+        except HarnessError as err:  # recorded as data; the next request retries
             self._log.emit("memory_note", ok=False, error=str(err), covered=upto)
             with self._lock:
                 self._covered = upto  # do not spin on a failing backend; the next request retries

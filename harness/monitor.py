@@ -14,7 +14,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 
 from harness.caller import RoleCaller
-from harness.errors import VLMError
+from harness.errors import HarnessError
 from harness.events import EventLog
 from harness.robot import CancelToken
 from harness.roles.base import RoleSpec
@@ -85,6 +85,10 @@ class AttemptMonitor:
         else:
             self._wake.set()
 
+    def scene_check(self) -> None:
+        """Run one Scene Monitor check inline (the synchronous schedule's periodic check)."""
+        self._check(SCENE_MONITOR, "")
+
     def evidence(self) -> list[str]:
         with self._lock:
             return [f"monitor {a.level.upper()} ({a.category}): {a.message}" for a in self.alerts if a.level != "none"]
@@ -110,7 +114,7 @@ class AttemptMonitor:
                 recent = list(self._recent)
             request = monitor_request(spec, self._instruction, self._subgoal, obs, running, recent)
             report = self._caller.call(request).value
-        except VLMError as err:
+        except HarnessError as err:  # a failed model call or a closed embodiment: recorded, never raised
             if self.active:
                 self._log.emit("alert", role=spec.name, level="info", category="other", attempt=self.key,
                                message=f"monitor call failed: {err}", discarded=False)

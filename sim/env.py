@@ -19,8 +19,10 @@ from harness.robot import CancelToken, WaitStep
 from harness.vlm.protocol import VLM
 from sim.catalog import get_entry
 from sim.oracle import Goal, ObjectView, OracleScene, OracleVLM
+from sim.oracle.goal_parse import parse_goal
 from sim.oracle.noise import OracleNoise
 from sim.robot import Clock, SimRobot
+from sim.tasks.interventions import Fired, ReplaceInstruction, make_tracker
 from sim.tasks.predicates import BodyState, PlacementCheck, check_placement
 from sim.tasks.spec import TaskSpec
 from sim.world import WorldSnapshot
@@ -40,12 +42,12 @@ def oracle_scene(snap: WorldSnapshot) -> OracleScene:
                        snap.gripper_gap_mm, snap.holding, snap.t_sim)
 
 
-def judge(task: TaskSpec, snap: WorldSnapshot, target: str | None = None, receiver: str | None = None) -> PlacementCheck:
-    """The task's success predicate over simulator state."""
-    t, r = snap.obj(target or task.target), snap.obj(receiver or task.receiver)
+def judge(snap: WorldSnapshot, goal: Goal) -> PlacementCheck:
+    """The task's success predicate over simulator state, for the goal in force."""
+    t, r = snap.obj(goal.target), snap.obj(goal.receiver)
     return check_placement(t.catalog, BodyState(t.position_mm, t.yaw_deg, t.speed_mm_s,
                                                 t.touches_left_pad or t.touches_right_pad),
-                           r.catalog, BodyState(r.position_mm, r.yaw_deg, r.speed_mm_s, False), task.relation)
+                           r.catalog, BodyState(r.position_mm, r.yaw_deg, r.speed_mm_s, False), goal.relation)
 
 
 class TaskEnv:
@@ -57,6 +59,7 @@ class TaskEnv:
         self.task = task
         self.seed = seed
         self.goal = Goal(task.instruction, task.target, task.receiver, task.relation)
+        self._intervention_prompt = ""
         self.robot = SimRobot(task.layout(seed), clock=clock, depth=depth)
         home = self.robot.state()
         self.home_pos_mm, self.home_rpy_deg = home.tool_pos_mm, home.tool_rpy_deg
@@ -76,7 +79,7 @@ class TaskEnv:
                          noise=noise, seed=self.seed)
 
     def success(self) -> PlacementCheck:
-        return judge(self.task, self.robot.snapshot(), self.goal.target, self.goal.receiver)
+        return judge(self.robot.snapshot(), self.goal)
 
     def run_episode(self, config: EpisodeConfig | None = None, *, backend: VLM | None = None,
                     progress: Callable[[str], None] | None = None, sinks: list[EventSink] | None = None,
@@ -84,11 +87,18 @@ class TaskEnv:
                     episode_id: str | None = None) -> dict[str, Any]:
         config = config or EpisodeConfig()
         backend = backend or self.oracle()
+        operator = operator or OperatorChannel()
         controller = Controller(self.robot, config.envelope, self.home_pos_mm, self.home_rpy_deg)
-        episode = Episode(self.robot, backend, self.task.instruction, config, episode_id=episode_id, sinks=sinks,
+        episode = Episode(self.robot, backend, self.goal.instruction, config, episode_id=episode_id, sinks=sinks,
                           operator=operator, controller=controller, frame_sink=frame_sink, progress=progress,
                           sim_clock=self.robot.sim_time)
-        result = episode.run()
+        tracker = make_tracker(self.task, self.seed, on_fire=lambda fired: self._on_fire(fired, episode, operator))
+        operator.on_command(self._on_operator_command)
+        self.robot.add_control_hook(tracker.control_hook)
+        try:
+            result = episode.run()
+        finally:
+            self.robot.remove_control_hook(tracker.control_hook)
         if result.failure != "emergency_stop":
             self.robot.execute(WaitStep(SETTLE_S), CancelToken())  # let the scene come to rest before judging
         check = self.success()
@@ -112,4 +122,25 @@ class TaskEnv:
             "backend": result.backend,
             "oracle": result.oracle,
             "episode_id": result.episode_id,
+            "final_instruction": self.goal.instruction,
+            "interventions": tracker.summary(),
         }
+
+    # ---- environment side of interventions and prompt changes --------------------------
+    def _on_fire(self, fired: Fired, episode: Episode, operator: OperatorChannel) -> None:
+        """Runs on the sim thread when a task intervention fires."""
+        episode.log.emit("intervention", description=fired.describe(), trigger=fired.trigger, count=fired.count,
+                         effect=type(fired.effect).__name__)
+        if isinstance(fired.effect, ReplaceInstruction):
+            e = fired.effect
+            self.goal = Goal(e.instruction, e.target, e.receiver, e.relation)
+            self._intervention_prompt = e.instruction
+            operator.change_prompt(e.instruction)
+
+    def _on_operator_command(self, kind: str, text: str) -> None:
+        """An operator's new instruction: the oracle reads it against the scene's items."""
+        if kind != "prompt" or text == self._intervention_prompt:
+            return
+        parsed = parse_goal(text, list(self.robot.scene.items))
+        if parsed is not None:
+            self.goal = Goal(text, *parsed)

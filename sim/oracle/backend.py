@@ -99,6 +99,9 @@ class OracleVLM:
 
     def _execute(self, request: VLMRequest[Any]) -> dict[str, Any]:
         g, scene = self._goal(), self._scene()
+        if not request.context.get("history"):
+            with self._lock:
+                self._approach = None  # first cycle of an attempt: the approach is chosen afresh
         sub = request.context.get("subgoal") or {}
         expects = sub.get("expects_holding")
         if expects is True:
@@ -153,7 +156,8 @@ class OracleVLM:
         return {"success": check.success, "reason": f"the {human} is {check.explain()}", "confidence": 1.0}
 
     def _motion(self, request: VLMRequest[Any]) -> dict[str, Any]:
-        return roles.motion_supervisor(self._scene(), self._goal().target, request.context.get("subgoal"))
+        return roles.motion_supervisor(self._scene(), self._goal().target, request.context.get("subgoal"),
+                                       str(request.context.get("running", "")))
 
     def _scene_check(self, request: VLMRequest[Any]) -> dict[str, Any]:
         g = self._goal()

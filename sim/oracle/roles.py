@@ -27,8 +27,8 @@ def plan(target: str, receiver: str, relation: Relation, scene: OracleScene | No
     return {"rationale": f"oracle plan from the task definition: the {obj} goes {relation} the {rec}", "subgoals": steps}
 
 
-def motion_supervisor(scene: OracleScene, target: str, subgoal: dict[str, Any] | None) -> dict[str, Any]:
-    """STOP when the gripper holds, or is about to close on, something other than the target."""
+def motion_supervisor(scene: OracleScene, target: str, subgoal: dict[str, Any] | None, running: str = "") -> dict[str, Any]:
+    """STOP when the gripper holds, or is descending or closing onto, something other than the target."""
     if scene.holding is not None and scene.holding != target:
         return {"level": "stop", "category": "wrong_target",
                 "message": f"the gripper is holding the {scene.holding.replace('_', ' ')}, not the {target.replace('_', ' ')}"}
@@ -37,7 +37,10 @@ def motion_supervisor(scene: OracleScene, target: str, subgoal: dict[str, Any] |
         if t.pos_mm[2] > 20.0 and not t.touching_gripper:
             return {"level": "stop", "category": "dropped_object", "message": f"the {target.replace('_', ' ')} fell"}
     tx, ty, tz = scene.tcp_mm
+    approaching = running.startswith(("move down", "gripper close"))
     for name, o in scene.objects.items():
+        if not approaching:
+            break
         if name == target or o.entry.kind != "object" or scene.holding is not None:
             continue
         if math.hypot(o.pos_mm[0] - tx, o.pos_mm[1] - ty) < 15.0 and tz < o.top_mm + 40.0:
