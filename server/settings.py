@@ -27,6 +27,8 @@ class Settings(BaseSettings):
     max_body_bytes: int = Field(default=64 * 1024, ge=1024, description="largest accepted request body")
     ws_max_pending: int = Field(default=2000, ge=1, description="undelivered events before a client is closed")
     frame_min_interval_s: float = Field(default=0.5, ge=0, description="stored keyframes per camera at most this often")
+    ws_compression: bool = Field(default=False, description="permessage-deflate on WebSockets (JPEG frames do not "
+                                 "compress; it costs CPU per client)")
     dashboard: bool = Field(default=True, description="start the viser dashboard beside the API")
 
     @field_validator("operator_token", "viewer_token")

@@ -88,7 +88,8 @@ def cmd_serve(args: argparse.Namespace) -> int:
     if importlib.util.find_spec("web.dashboard") is None:
         print("motormind: dashboard not available in this build (web.dashboard missing)", file=sys.stderr)
     config = uvicorn.Config(create_app(settings), host=settings.host, port=settings.port, log_level=args.log_level,
-                            ws_max_size=1 << 20, timeout_graceful_shutdown=10)
+                            ws_max_size=1 << 20, timeout_graceful_shutdown=10,
+                            ws_per_message_deflate=settings.ws_compression)
     server = uvicorn.Server(config)
     try:
         server.run()

@@ -69,7 +69,7 @@ def live_server(data_dir: Path, **overrides: Any) -> Iterator[Live]:
                         **{"max_concurrency": 2, **overrides})
     app = create_app(settings)
     server = uvicorn.Server(uvicorn.Config(app, host="127.0.0.1", port=port, log_level="warning",
-                                           timeout_graceful_shutdown=5))
+                                           timeout_graceful_shutdown=5, ws_per_message_deflate=settings.ws_compression))
     thread = threading.Thread(target=server.run, name="uvicorn", daemon=True)
     thread.start()
     deadline = time.monotonic() + 30
