@@ -78,6 +78,8 @@ class MemoryWriter:
                 self._covered = upto  # do not spin on a failing backend; the next request retries
             return
         with self._lock:
+            if self._closed:
+                return  # the episode has ended: a note finished after that is not part of it
             self._note, self._covered = note.note, upto
             self.writes += 1
         self._log.emit("memory_note", ok=True, note=note.note, facts=note.facts, covered=upto, lines=len(lines))

@@ -84,14 +84,15 @@ class TaskEnv:
     def run_episode(self, config: EpisodeConfig | None = None, *, backend: VLM | None = None,
                     progress: Callable[[str], None] | None = None, sinks: list[EventSink] | None = None,
                     operator: OperatorChannel | None = None, frame_sink: FrameSink | None = None,
-                    episode_id: str | None = None) -> dict[str, Any]:
+                    episode_id: str | None = None, per_role: dict[str, VLM] | None = None,
+                    monitor_period_s: float = 1.0) -> dict[str, Any]:
         config = config or EpisodeConfig()
         backend = backend or self.oracle()
         operator = operator or OperatorChannel()
         controller = Controller(self.robot, config.envelope, self.home_pos_mm, self.home_rpy_deg)
         episode = Episode(self.robot, backend, self.goal.instruction, config, episode_id=episode_id, sinks=sinks,
                           operator=operator, controller=controller, frame_sink=frame_sink, progress=progress,
-                          sim_clock=self.robot.sim_time)
+                          sim_clock=self.robot.sim_time, per_role=per_role, monitor_period_s=monitor_period_s)
         tracker = make_tracker(self.task, self.seed, on_fire=lambda fired: self._on_fire(fired, episode, operator))
         operator.on_command(self._on_operator_command)
         self.robot.add_control_hook(tracker.control_hook)

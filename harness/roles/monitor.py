@@ -40,5 +40,6 @@ def monitor_request(spec: RoleSpec[MonitorReport], instruction: str, subgoal: Su
         f"Recent motions:\n{log}\n"
         "Report."
     )
-    context = {"instruction": instruction, "subgoal": subgoal.model_dump(), "running": running}
+    context = {"instruction": instruction, "subgoal": subgoal.model_dump(), "running": running,
+               "recent": recent[-6:], "motions": len(recent)}
     return spec.request(text, observation_images(obs), context, max_tokens=256)

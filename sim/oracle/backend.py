@@ -161,7 +161,8 @@ class OracleVLM:
 
     def _scene_check(self, request: VLMRequest[Any]) -> dict[str, Any]:
         g = self._goal()
-        return self._watch.check(self._scene(), (g.target, g.receiver))
+        return self._watch.check(self._scene(), (g.target, g.receiver), int(request.context.get("motions", 0)),
+                                 list(request.context.get("recent", [])))
 
     def _memory(self, request: VLMRequest[Any]) -> dict[str, Any]:
         g = self._goal()

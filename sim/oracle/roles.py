@@ -54,8 +54,16 @@ class SceneWatch:
 
     def __init__(self) -> None:
         self._seen: dict[str, tuple[float, float]] = {}
+        self._motions = 0
 
-    def check(self, scene: OracleScene, names: tuple[str, ...]) -> dict[str, Any]:
+    def check(self, scene: OracleScene, names: tuple[str, ...], motions: int = 0,
+              recent: list[str] | None = None) -> dict[str, Any]:
+        """`motions`/`recent`: the attempt's motion count and latest motion lines. When the
+        gripper acted since the last check, the robot itself may have moved things: re-baseline."""
+        new_lines = (recent or [])[-max(0, motions - self._motions):] if motions > self._motions else []
+        if motions < self._motions or any(line.startswith("gripper") for line in new_lines):
+            self._seen.clear()
+        self._motions = motions
         moved = []
         for name in names:
             o = scene.obj(name)

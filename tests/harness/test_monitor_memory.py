@@ -1,0 +1,135 @@
+"""Scheduling (paper section 3.4) on the real simulated arm with the oracle's monitor and memory.
+
+- a Monitor STOP cancels the running batch and the queued placement never executes;
+- a late monitor answer from an ended attempt is discarded;
+- the main loop never waits on the memory writer.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterator
+
+import pytest
+
+from harness.config import Budgets, EpisodeConfig
+from harness.events import Event
+from harness.vlm.replay import ReplayVLM
+from sim.env import TaskEnv
+from sim.oracle.noise import OracleNoise
+from sim.tasks import get_task
+
+WRONG_GRASP_THEN_PLACE = [
+    {"role": "planner", "value": {"subgoals": [{"description": "put the cream cheese in the bowl", "target": "",
+                                                "success_criterion": "in the bowl", "expects_holding": None}]}},
+]
+
+
+def _executor_script(env: TaskEnv) -> list[dict]:
+    """Go for the butter (the wrong object), grasp it, and queue a carry + placement."""
+    snap = env.robot.snapshot()
+    tool, butter, bowl = snap.tcp_pos_mm, snap.obj("butter").position_mm, snap.obj("bowl").position_mm
+
+    def moves(dx: float, dy: float) -> list[dict]:
+        out = []
+        for value, pos, neg in ((dx, "forward", "backward"), (dy, "left", "right")):
+            remaining = abs(value)
+            while remaining >= 1:  # the envelope allows at most 300 mm per move
+                step = min(remaining, 250.0)
+                out.append({"type": "move", "direction": pos if value > 0 else neg, "distance_mm": round(step, 1)})
+                remaining -= step
+        return out
+
+    approach = moves(butter[0] - tool[0], butter[1] - tool[1])
+    carry = [{"type": "move", "direction": "up", "distance_mm": 150.0}] + moves(bowl[0] - butter[0], bowl[1] - butter[1])
+    carry += [{"type": "move", "direction": "down", "distance_mm": 150.0}, {"type": "gripper", "state": "open"}]
+    return [
+        {"role": "executor", "value": {"assessment": "approach", "command": {"actions": approach}}},
+        {"role": "executor", "value": {"assessment": "grasp", "command": {"actions": [
+            {"type": "move", "direction": "down", "distance_mm": 200.0},
+            {"type": "move", "direction": "down", "distance_mm": round(tool[2] - 215.0, 1)},
+            {"type": "gripper", "state": "close"}]}}},
+        {"role": "executor", "value": {"assessment": "carry and place", "done": True, "command": {"actions": carry}}},
+    ] + [{"role": "executor", "value": {"assessment": "wait", "command": {"actions": [{"type": "wait", "seconds": 0.1}]}}}] * 20
+
+
+@pytest.fixture
+def env() -> Iterator[TaskEnv]:
+    e = TaskEnv(get_task("put_cream_cheese_in_bowl"), seed=0)
+    yield e
+    e.close()
+
+
+@pytest.mark.parametrize("schedule", ["sync", "concurrent"])
+def test_monitor_stop_drops_the_queued_placement(env: TaskEnv, schedule: str) -> None:
+    oracle = env.oracle()
+    script = ReplayVLM.from_records(WRONG_GRASP_THEN_PLACE + _executor_script(env) +
+                                    [{"role": "verifier", "value": {"success": False, "reason": "x"}}] * 5)
+    events: list[Event] = []
+    config = EpisodeConfig(schedule=schedule, budgets=Budgets(attempts_per_subgoal=1, cycles_per_attempt=6),  # type: ignore[arg-type]
+                           ablations=frozenset({"no-replan"}))
+    env.run_episode(config, backend=script, sinks=[events.append], monitor_period_s=0.05,
+                    per_role={r: oracle for r in ("motion_supervisor", "scene_monitor", "memory", "locator")})
+    stops = [e for e in events if e.kind == "alert" and e.payload["level"] == "stop" and not e.payload["discarded"]]
+    assert stops, "the oracle's motion supervisor must STOP a grasp of the wrong object"
+    assert any("butter" in e.payload["message"] for e in stops)
+    started = [e.payload["action"] for e in events if e.kind == "action_start"]
+    assert "gripper open" not in started, "the queued placement must never execute after a STOP"
+    assert not env.robot.snapshot().is_inside("butter", "bowl")
+
+
+def test_late_monitor_answer_from_an_ended_attempt_is_discarded(env: TaskEnv) -> None:
+    slow = env.oracle(OracleNoise(latency_ms=600.0))
+    events: list[Event] = []
+    config = EpisodeConfig(budgets=Budgets(attempts_per_subgoal=2))
+    summary = env.run_episode(config, backend=env.oracle(), sinks=[events.append], monitor_period_s=0.05,
+                              per_role={"motion_supervisor": slow, "scene_monitor": slow})
+    assert summary["success"]
+    ends = [e for e in events if e.kind == "subgoal_end"]
+    first_end = ends[0].seq
+    # Every monitor answer arriving after its attempt ended is logged as discarded...
+    late = [e for e in events if e.kind == "alert" and e.payload["discarded"]]
+    assert late, "with 600 ms monitor latency, some answers must arrive after their attempt ended"
+    assert all(e.payload["attempt"] == "0.1.0" for e in late if e.seq > first_end and e.seq < ends[1].seq)
+    # ...and none becomes evidence: no verdict or executor call ever cites a discarded alert.
+    kept = [e for e in events if e.kind == "alert" and not e.payload["discarded"] and e.payload["level"] != "none"]
+    assert not kept
+
+
+def test_main_loop_never_waits_for_the_memory_writer(env: TaskEnv) -> None:
+    slow_memory = env.oracle(OracleNoise(latency_ms=800.0))
+    events: list[Event] = []
+    summary = env.run_episode(EpisodeConfig(), backend=env.oracle(), sinks=[events.append],
+                              per_role={"memory": slow_memory})
+    assert summary["success"]
+    kinds = [(e.seq, e.kind) for e in events]
+    first_request_done = next(s for s, k in kinds if k == "subgoal_end")
+    next_start = next(s for s, k in kinds if k == "subgoal_start" and s > first_request_done)
+    notes = [s for s, k in kinds if k == "memory_note"]
+    assert not notes or notes[0] > next_start, "the next subgoal started before the slow memory note arrived"
+    # Two assessments each asked for a note; a synchronous writer would have cost >= 1.6 s of waiting.
+    assert summary["wall_time_s"] < 1.6 + 2.0
+
+
+def test_sync_schedule_blocks_on_memory(env: TaskEnv) -> None:
+    slow_memory = env.oracle(OracleNoise(latency_ms=300.0))
+    events: list[Event] = []
+    summary = env.run_episode(EpisodeConfig(schedule="sync"), backend=env.oracle(), sinks=[events.append],
+                              per_role={"memory": slow_memory})
+    assert summary["success"]
+    kinds = [(e.seq, e.kind) for e in events]
+    first_end = next(s for s, k in kinds if k == "subgoal_end")
+    first_note = next(s for s, k in kinds if k == "memory_note")
+    next_start = next(s for s, k in kinds if k == "subgoal_start" and s > first_end)
+    assert first_end < first_note < next_start
+
+
+def test_without_the_monitor_the_same_script_places_the_wrong_object(env: TaskEnv) -> None:
+    """The control for the STOP test: the scripted placement does run when nothing watches."""
+    script = ReplayVLM.from_records(WRONG_GRASP_THEN_PLACE + _executor_script(env) +
+                                    [{"role": "verifier", "value": {"success": False, "reason": "x"}}] * 5)
+    events: list[Event] = []
+    config = EpisodeConfig(budgets=Budgets(attempts_per_subgoal=1, cycles_per_attempt=6),
+                           ablations=frozenset({"no-replan", "no-monitor"}))
+    env.run_episode(config, backend=script, sinks=[events.append], per_role={"memory": env.oracle()})
+    started = [e.payload["action"] for e in events if e.kind == "action_start"]
+    assert "gripper open" in started
