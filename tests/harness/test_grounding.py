@@ -1,0 +1,88 @@
+"""Triangulation on simulator renders: labelled boxes from the two fixed cameras -> base frame.
+
+Boxes come from the oracle Locator (segmentation renders); the estimate must be within 10 mm
+of the object's true bounding-box centre for every object both scene cameras see unoccluded.
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+
+import numpy as np
+import pytest
+
+from harness.grounding import locate, pixel_ray, projection_matrix
+from harness.state import CameraModel
+from sim.catalog import get_entry
+from sim.oracle.roles import locate_boxes
+from sim.robot import SimRobot
+from sim.tasks import list_tasks
+from sim.world import ObjectState
+
+FIXED = ["front", "side"]
+
+
+def bbox_centre_mm(o: ObjectState) -> np.ndarray:
+    lo, hi = np.full(3, math.inf), np.full(3, -math.inf)
+    for p in get_entry(o.catalog).parts:
+        half = p.half_mm if p.shape == "box" else (p.half_mm[0], p.half_mm[0], p.half_mm[1])
+        lo = np.minimum(lo, np.subtract(p.pos_mm, half))
+        hi = np.maximum(hi, np.add(p.pos_mm, half))
+    yaw = math.radians(o.yaw_deg)
+    rot = np.array([[math.cos(yaw), -math.sin(yaw), 0], [math.sin(yaw), math.cos(yaw), 0], [0, 0, 1]])
+    return rot @ ((lo + hi) / 2) + np.array(o.position_mm)
+
+
+def _overlap(a: list[float], b: list[float]) -> bool:
+    return not (a[2] <= b[0] or b[2] <= a[0] or a[3] <= b[1] or b[3] <= a[1])
+
+
+def test_triangulated_objects_are_within_10_mm() -> None:
+    checked = 0
+    for task, seed in itertools.product(list_tasks("pick_place"), range(3)):
+        with SimRobot(task.layout(seed)) as robot:
+            obs = robot.observe()
+            cams = {n: f.camera for n, f in obs.frames.items()}
+            snap = robot.snapshot()
+            boxes = {n: {d["camera"]: d["box"] for d in locate_boxes(robot.segmentation, n, FIXED)["detections"]}
+                     for n in snap.objects}
+            for name, o in snap.objects.items():
+                if o.kind != "object" or len(boxes[name]) < 2:
+                    continue
+                occluded = any(_overlap(boxes[name][c], boxes[m][c]) for m in snap.objects if m != name
+                               for c in FIXED if c in boxes[m])
+                if occluded:
+                    continue
+                est = locate(name, {c: tuple(b) for c, b in boxes[name].items()}, cams)  # type: ignore[misc]
+                assert est is not None and est.method == "triangulated"
+                error = math.dist(est.position_mm, bbox_centre_mm(o))
+                assert error < 10.0, f"{task.id} seed {seed} {name}: {error:.1f} mm"
+                assert est.uncertainty_mm > 0 and len(est.rays) == 2
+                checked += 1
+    assert checked >= 20, f"only {checked} unoccluded objects to check"
+
+
+def test_pixel_rays_and_projection_agree() -> None:
+    pose = np.eye(4)
+    pose[:3, :3] = np.array([[0, -1, 0], [0, 0, -1], [1, 0, 0]]).T  # looking along +x
+    pose[:3, 3] = [0, 0, 500]
+    cam = CameraModel("c", 320, 240, 300.0, 300.0, 160.0, 120.0, pose)
+    origin, d = pixel_ray(cam, 200.0, 90.0)
+    point = origin + 800.0 * d
+    p = projection_matrix(cam) @ np.append(point, 1.0)
+    assert (p[0] / p[2], p[1] / p[2]) == pytest.approx((200.0, 90.0))
+
+
+def test_depth_only_estimate_and_tool_offset_words() -> None:
+    with SimRobot([("cream_cheese", "cream_cheese", 450.0, -100.0, 0.0)], depth=True) as robot:
+        obs = robot.observe()
+        box = locate_boxes(robot.segmentation, "cream_cheese", ["front"])["detections"][0]["box"]
+        est = locate("cream_cheese", {"front": tuple(box)}, {"front": obs.frames["front"].camera},  # type: ignore[dict-item]
+                     {"front": obs.frames["front"]})
+        assert est is not None and est.method == "depth"
+        # Depth gives a point on the visible surface: inside the box's extent (75 x 50 x 35 mm), grown by 3 mm.
+        x, y, z = est.position_mm
+        assert abs(x - 450.0) <= 40.5 and abs(y + 100.0) <= 28.0 and -3.0 <= z <= 38.0
+        words = est.describe(obs.state.tool_pos_mm)
+        assert "mm right" in words and "mm down" in words and "forward" not in words.split("tool:")[1]
