@@ -90,6 +90,7 @@ class Episode:
         self._t0 = time.monotonic()
         self.log.emit("episode_start", instruction=self.instruction, backend=self.backend.name,
                       oracle=self.backend.is_oracle, config=self.config.model_dump(mode="json"), robot=self.robot.name)
+        self._describe_scene()
         status: EpisodeStatus = "finished"
         failure: str | None = None
         detail = ""
@@ -110,6 +111,16 @@ class Episode:
         )
         self.log.emit("episode_end", **result.model_dump(mode="json"))
         return result
+
+    def _describe_scene(self) -> None:
+        """Embodiments that can describe their scene (optional `describe_scene()` and
+        `scene_poses()` methods) do so once, so viewers can draw without the embodiment."""
+        describe = getattr(self.robot, "describe_scene", None)
+        if callable(describe):
+            self.log.emit("scene_description", **describe())
+        poses = getattr(self.robot, "scene_poses", None)
+        if callable(poses):
+            self.log.emit("scene_poses", **poses())
 
     # ---- plan level -------------------------------------------------------------------
     def _run_plan(self) -> None:

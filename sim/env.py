@@ -95,11 +95,17 @@ class TaskEnv:
                           sim_clock=self.robot.sim_time, per_role=per_role, monitor_period_s=monitor_period_s)
         tracker = make_tracker(self.task, self.seed, on_fire=lambda fired: self._on_fire(fired, episode, operator))
         operator.on_command(self._on_operator_command)
-        self.robot.add_control_hook(tracker.control_hook)
+        def emit_poses(bodies: dict[str, object]) -> None:
+            episode.log.emit("scene_poses", bodies=bodies)
+
+        streamer = self.robot.pose_streamer(emit_poses)
+        for hook in (tracker.control_hook, streamer):
+            self.robot.add_control_hook(hook)
         try:
             result = episode.run()
         finally:
-            self.robot.remove_control_hook(tracker.control_hook)
+            for hook in (tracker.control_hook, streamer):
+                self.robot.remove_control_hook(hook)
         if result.failure != "emergency_stop":
             self.robot.execute(WaitStep(SETTLE_S), CancelToken())  # let the scene come to rest before judging
         check = self.success()

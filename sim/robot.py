@@ -29,6 +29,7 @@ from numpy.typing import NDArray
 
 from harness.robot import ActionOutcome, CancelToken, RobotStep
 from harness.state import CameraFrame, CameraModel, Observation, RobotState
+from sim import scene_stream
 from sim.armsim import CONTROL_DT, ArmSim, ControlHookError
 from sim.cameras import CAMERA_NAMES, DEFAULT_SIZE, camera_model
 from sim.errors import SimClosed, UnknownObject
@@ -306,6 +307,19 @@ class SimRobot:
         """A segmentation render of `camera`: per-pixel index into the returned names (-1: none,
         -2: robot, -3: table), at the observation image size. Privileged (oracle/tasks)."""
         return self.run_on_sim_thread(lambda sim: (sim.segmentation(camera, self.image_size), sim.item_names))
+
+    def describe_scene(self) -> dict[str, object]:
+        """Geometry and cameras for viewers (the `scene_description` event payload)."""
+        return self.run_on_sim_thread(lambda sim: scene_stream.describe(sim, self.image_size))
+
+    def scene_poses(self) -> dict[str, object]:
+        """World poses of every movable body and the tool (the `scene_poses` event payload)."""
+        return self.run_on_sim_thread(lambda sim: {"bodies": scene_stream.poses(sim, scene_stream.moving_bodies(sim))})
+
+    def pose_streamer(self, emit: Callable[[dict[str, object]], None], period_s: float = 0.1) -> Callable[[ArmSim], None]:
+        """A control hook that calls `emit(bodies)` every `period_s` of sim time while anything moves."""
+        bodies = self.run_on_sim_thread(scene_stream.moving_bodies)
+        return scene_stream.PoseStreamer(bodies, emit, period_s)
 
     def snapshot(self) -> WorldSnapshot:
         """Privileged world state for tasks and the oracle (read-only)."""

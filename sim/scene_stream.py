@@ -1,0 +1,103 @@
+"""The embodiment's scene for viewers: geometry once per episode, then body poses.
+
+Everything a dashboard needs to draw the simulated robot and scene without the simulator:
+bodies with their geoms (type, half sizes, local pose, colour) and the cameras with their
+models, then world poses of every movable body (and the tool point, as body "tcp").
+Units: millimetres, wxyz quaternions, robot base frame.
+"""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING, Any
+
+import mujoco
+import numpy as np
+
+from sim.cameras import CAMERA_NAMES, camera_model
+
+if TYPE_CHECKING:
+    from sim.armsim import ArmSim
+
+_GEOM_TYPES = {
+    int(mujoco.mjtGeom.mjGEOM_PLANE): "plane",
+    int(mujoco.mjtGeom.mjGEOM_SPHERE): "sphere",
+    int(mujoco.mjtGeom.mjGEOM_CAPSULE): "capsule",
+    int(mujoco.mjtGeom.mjGEOM_CYLINDER): "cylinder",
+    int(mujoco.mjtGeom.mjGEOM_BOX): "box",
+}
+
+
+def _body_name(m: mujoco.MjModel, b: int) -> str:
+    return m.body(b).name or ("world" if b == 0 else f"body{b}")
+
+
+def describe(sim: ArmSim, image_size: tuple[int, int]) -> dict[str, Any]:
+    """Bodies (with visible geoms) and camera models. Runs on the sim thread."""
+    m, d = sim.model, sim.data
+    bodies: dict[int, list[dict[str, Any]]] = {}
+    for g in range(m.ngeom):
+        kind = _GEOM_TYPES.get(int(m.geom_type[g]))
+        if kind is None or m.geom_rgba[g][3] <= 0.0 or int(m.geom_group[g]) >= 3:
+            continue
+        bodies.setdefault(int(m.geom_bodyid[g]), []).append({
+            "type": kind,
+            "size_mm": [round(float(v) * 1000.0, 3) for v in m.geom_size[g]],
+            "pos_mm": [round(float(v) * 1000.0, 3) for v in m.geom_pos[g]],
+            "quat_wxyz": [round(float(v), 6) for v in m.geom_quat[g]],
+            "rgba": [round(float(v), 3) for v in m.geom_rgba[g]],
+        })
+    cams = []
+    for name in CAMERA_NAMES:
+        cm = camera_model(m, d, name, image_size)
+        cams.append({"name": cm.name, "width": cm.width, "height": cm.height, "fx": cm.fx, "fy": cm.fy, "cx": cm.cx,
+                     "cy": cm.cy, "pose": np.round(cm.pose, 4).tolist(), "mounted": cm.mounted})
+    return {
+        "bodies": [{"name": _body_name(m, b), "geoms": geoms} for b, geoms in sorted(bodies.items())],
+        "cameras": cams,
+        "units": "mm",
+    }
+
+
+def moving_bodies(sim: ArmSim) -> list[int]:
+    """Bodies whose pose can change: anything below a joint, and mocap bodies."""
+    m = sim.model
+    out = []
+    for b in range(1, m.nbody):
+        root = b
+        moving = False
+        while root != 0:
+            if m.body_jntnum[root] > 0 or m.body_mocapid[root] >= 0:
+                moving = True
+                break
+            root = int(m.body_parentid[root])
+        if moving:
+            out.append(b)
+    return out
+
+
+def poses(sim: ArmSim, bodies: list[int]) -> dict[str, Any]:
+    """World poses of `bodies` plus the tool point. Runs on the sim thread."""
+    m, d = sim.model, sim.data
+    out: dict[str, Any] = {}
+    for b in bodies:
+        out[_body_name(m, b)] = {"pos_mm": [round(float(v) * 1000.0, 2) for v in d.xpos[b]],
+                                 "quat_wxyz": [round(float(v), 5) for v in d.xquat[b]]}
+    pos, mat = sim.tcp()
+    quat = np.zeros(4)
+    mujoco.mju_mat2Quat(quat, mat.reshape(-1))
+    out["tcp"] = {"pos_mm": [round(float(v) * 1000.0, 2) for v in pos], "quat_wxyz": [round(float(v), 5) for v in quat]}
+    return out
+
+
+class PoseStreamer:
+    """A control hook that emits body poses every `period_s` of sim time (default 10 Hz)."""
+
+    def __init__(self, sim_bodies: list[int], emit: Any, period_s: float = 0.1) -> None:
+        self._bodies, self._emit, self._period = sim_bodies, emit, period_s
+        self._next = -1.0
+
+    def __call__(self, sim: ArmSim) -> None:
+        t = float(sim.data.time)
+        if t + 1e-9 >= self._next:
+            self._next = t + self._period
+            self._emit(poses(sim, self._bodies))

@@ -1,0 +1,32 @@
+"""The embodiment describes its scene once and streams body poses at >= 10 Hz of sim time."""
+
+from __future__ import annotations
+
+from harness.events import Event
+from sim.env import TaskEnv
+from sim.tasks import get_task
+
+
+def test_episode_streams_scene_description_and_poses() -> None:
+    events: list[Event] = []
+    with TaskEnv(get_task("put_cream_cheese_in_bowl"), seed=1) as env:
+        summary = env.run_episode(sinks=[events.append])
+        items = set(env.robot.scene.items)
+    assert summary["success"]
+    kinds = [e.kind for e in events]
+    assert kinds[0] == "episode_start" and kinds[1] == "scene_description" and kinds.count("scene_description") == 1
+    desc = events[1].payload
+    names = {b["name"] for b in desc["bodies"]}
+    assert items <= names and {"link1", "link6", "finger_left", "world"} <= names
+    for body in desc["bodies"]:
+        for g in body["geoms"]:
+            assert g["type"] in {"box", "cylinder", "capsule", "sphere", "plane"} and len(g["rgba"]) == 4
+    assert {c["name"] for c in desc["cameras"]} == {"front", "side", "wrist"}
+    assert all(len(c["pose"]) == 4 for c in desc["cameras"])
+    poses = [e for e in events if e.kind == "scene_poses"]
+    assert "tcp" in poses[0].payload["bodies"] and items <= set(poses[0].payload["bodies"])
+    rate = (len(poses) - 2) / (poses[-1].t_sim - poses[1].t_sim)
+    assert rate >= 9.5, f"{rate:.1f} Hz of sim time"
+    # The streamed poses follow the motion: the target ends where the snapshot says it is.
+    last = poses[-1].payload["bodies"]["cream_cheese"]["pos_mm"]
+    assert abs(last[0] - env.robot.scene.placements[1].x_mm) > 20 or abs(last[1] - env.robot.scene.placements[1].y_mm) > 20
