@@ -17,5 +17,10 @@ COPY server server
 COPY web web
 RUN pip install --no-cache-dir .
 
+# Without tokens the server binds to loopback only (unreachable from outside the container): pass MOTORMIND_OPERATOR_TOKEN
+# (and optionally MOTORMIND_VIEWER_TOKEN) with `docker run -e ...`.
+ENV MOTORMIND_HOST=0.0.0.0 \
+    MOTORMIND_DATA_DIR=/data
+VOLUME /data
 EXPOSE 8000
-CMD ["motormind", "run", "put_ketchup_in_basket", "--backend", "oracle", "--seed", "0"]
+CMD ["motormind", "serve"]
