@@ -14,7 +14,7 @@ from starlette.concurrency import run_in_threadpool
 from server.bus import EventBus
 from server.errors import Conflict, NotFound
 from server.limits import BodyLimit
-from server.routes import catalog, episodes, jobs, ws
+from server.routes import catalog, dashboard, episodes, jobs, ws
 from server.runner import JobRunner
 from server.service import BadField, Service
 from server.settings import Settings
@@ -45,17 +45,21 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         runner = JobRunner(store, bus.publish_threadsafe, settings.max_concurrency, settings.frame_min_interval_s,
                            str(settings.data_dir.resolve()))
         app.state.service = Service(settings, store, bus, runner, revision)
+        app.state.dashboard = (await run_in_threadpool(dashboard.start_for, app.state.service, asyncio.get_running_loop())
+                               if settings.dashboard else None)
         runner.start()
         runner.wake()
         try:
             yield
         finally:
+            if app.state.dashboard is not None:
+                await run_in_threadpool(app.state.dashboard.stop)
             await run_in_threadpool(runner.shutdown)
             engine.dispose()
 
     app = FastAPI(title="MotorMind", version="0.1.0", description=DESCRIPTION, lifespan=lifespan)
     app.state.settings = settings
-    for router in (jobs.router, episodes.router, catalog.router, ws.router):
+    for router in (jobs.router, episodes.router, catalog.router, ws.router, dashboard.router):
         app.include_router(router)
 
     @app.exception_handler(NotFound)

@@ -1,0 +1,113 @@
+"""The per-client GUI: live controls, launch form and replay transport, gated by the client's role.
+
+A viewer sees everything and may stop and emergency-stop; only an operator gets the launch form,
+the prompt box and the outcome buttons (and the actions check the role again when pressed).
+Callbacks never touch view state: they post to the dashboard's single worker thread.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, Any
+
+import viser
+
+if TYPE_CHECKING:
+    from web.view import View
+
+FOLLOW_LATEST = "follow the latest episode"
+NO_EPISODES = "(no stored episodes)"
+ABLATIONS = ("no-replan", "no-verifier", "no-planner", "no-monitor")
+SPEEDS = ("0.5x", "1x", "2x", "5x", "10x")
+
+
+@dataclass
+class Controls:
+    """Handles of one client's inputs."""
+
+    live_pick: Any = None
+    stop: Any = None
+    estop: Any = None
+    prompt_text: Any = None
+    prompt_send: Any = None
+    outcome_ok: Any = None
+    outcome_bad: Any = None
+    task: Any = None
+    seed: Any = None
+    backend: Any = None
+    clock: Any = None
+    latency_ms: Any = None
+    ablations: dict[str, Any] = field(default_factory=dict)
+    launch: Any = None
+    replay_pick: Any = None
+    replay_open: Any = None
+    timeline: Any = None
+    play: Any = None
+    speed: Any = None
+
+
+def _user(handler: Callable[[viser.GuiEvent[Any]], None]) -> Callable[[viser.GuiEvent[Any]], None]:
+    """Run only for a person's input, not for the server setting a value."""
+    def wrapped(event: viser.GuiEvent[Any]) -> None:
+        if event.client is not None:
+            handler(event)
+    return wrapped
+
+
+def build_controls(view: View, gui: viser.GuiApi, tasks: list[str], backends: list[str]) -> Controls:
+    c = Controls()
+    operator = view.role == "operator"
+    tabs = gui.add_tab_group(order=1)
+    with tabs.add_tab("Live", viser.Icon.PLAYER_PLAY):
+        c.live_pick = gui.add_dropdown("Episode", (FOLLOW_LATEST,), initial_value=FOLLOW_LATEST)
+        c.live_pick.on_update(_user(lambda e: view.post(view.pick_live, e.target.value)))
+        if view.role is None:
+            gui.add_markdown("Read-only: open the dashboard through the service at `/dashboard/?token=...` "
+                             "to control episodes.")
+        else:
+            c.stop = gui.add_button("Stop", color="orange", icon=viser.Icon.PLAYER_STOP)
+            c.stop.on_click(lambda _: view.act("stop"))
+            c.estop = gui.add_button("Emergency stop", color="red", icon=viser.Icon.ALERT_OCTAGON)
+            c.estop.on_click(lambda _: view.act("estop"))
+        if operator:
+            c.prompt_text = gui.add_text("New prompt", "", hint="a new instruction for the running episode")
+            c.prompt_send = gui.add_button("Send prompt", icon=viser.Icon.SEND)
+            c.prompt_send.on_click(lambda _: view.act("prompt", str(c.prompt_text.value)))
+            c.outcome_ok = gui.add_button("Mark success", color="green", icon=viser.Icon.CHECK)
+            c.outcome_ok.on_click(lambda _: view.act("outcome", "success"))
+            c.outcome_bad = gui.add_button("Mark failure", color="gray", icon=viser.Icon.X)
+            c.outcome_bad.on_click(lambda _: view.act("outcome", "failure"))
+    with tabs.add_tab("Launch", viser.Icon.ROCKET):
+        if not operator:
+            gui.add_markdown("Launching needs the operator token.")
+        else:
+            c.task = gui.add_dropdown("Task", tuple(tasks) or ("(no tasks)",),
+                                      initial_value=tasks[0] if tasks else "(no tasks)")
+            c.seed = gui.add_number("Seed", 0, min=0, max=2**31 - 1, step=1)
+            c.backend = gui.add_dropdown("Backend", tuple(backends) or ("oracle",),
+                                         initial_value="oracle" if "oracle" in backends or not backends else backends[0])
+            c.clock = gui.add_dropdown("Clock", ("paused", "realtime"), initial_value="paused")
+            c.latency_ms = gui.add_number("Oracle latency (ms)", 0, min=0, max=60000, step=10)
+            for name in ABLATIONS:
+                c.ablations[name] = gui.add_checkbox(name, False)
+            c.launch = gui.add_button("Launch", color="blue", icon=viser.Icon.ROCKET)
+            c.launch.on_click(lambda _: view.act("launch", _launch_spec(c)))
+    with tabs.add_tab("Replay", viser.Icon.HISTORY):
+        c.replay_pick = gui.add_dropdown("Stored episode", (NO_EPISODES,), initial_value=NO_EPISODES)
+        c.replay_open = gui.add_button("Open replay", icon=viser.Icon.FOLDER_OPEN)
+        c.replay_open.on_click(lambda _: view.post(view.open_replay, str(c.replay_pick.value)))
+        c.timeline = gui.add_slider("Time (s)", 0.0, 1.0, 0.05, 0.0, disabled=True)
+        c.timeline.on_update(_user(lambda e: view.post(view.scrub, float(e.target.value))))
+        c.play = gui.add_button("Play / pause", icon=viser.Icon.PLAYER_PLAY, disabled=True)
+        c.play.on_click(lambda _: view.post(view.toggle_play))
+        c.speed = gui.add_dropdown("Speed", SPEEDS, initial_value="1x")
+    return c
+
+
+def _launch_spec(c: Controls) -> dict[str, Any]:
+    backend: dict[str, Any] = {"name": str(c.backend.value)}
+    if backend["name"] == "oracle" and float(c.latency_ms.value) > 0:
+        backend["oracle_latency_ms"] = float(c.latency_ms.value)
+    return {"task": str(c.task.value), "seed": int(c.seed.value), "backend": backend, "clock": str(c.clock.value),
+            "ablations": [name for name, box in c.ablations.items() if box.value]}

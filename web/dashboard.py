@@ -1,0 +1,136 @@
+"""The dashboard process side: a viser server on loopback, one `View` per connected browser.
+
+`start_dashboard(control, port=...)` starts viser on 127.0.0.1 (never another interface: the
+service exposes it at `/dashboard/` behind its tokens) and a worker thread that owns every view:
+stream messages, GUI actions and the periodic episode-list refresh are all posted to it, and it
+redraws the views that changed. The proxy tells viser who a client is with two headers on the
+WebSocket upgrade: `X-MotorMind-Role` and `X-MotorMind-Proxy` (a secret shared in-process), so a
+client that reaches viser's port directly gets a read-only view.
+"""
+
+from __future__ import annotations
+
+import logging
+import queue
+import secrets
+import threading
+import time
+from collections.abc import Callable
+from typing import Any
+
+import viser
+
+from web.control import Control
+from web.view import View
+
+log = logging.getLogger("motormind.dashboard")
+ROLE_HEADER = "X-MotorMind-Role"
+SECRET_HEADER = "X-MotorMind-Proxy"
+REFRESH_S = 1.0
+ROLES = ("viewer", "operator")
+
+
+class Dashboard:
+    def __init__(self, control: Control, port: int = 8080, secret: str | None = None) -> None:
+        self.control = control
+        self.secret = secret or secrets.token_urlsafe(24)
+        self.task_ids = [str(t["id"]) for t in control.tasks()]
+        self.backend_names = list(control.backends())
+        self.episode_info: dict[str, dict[str, Any]] = {}
+        self.views: dict[int, View] = {}
+        self._queue: queue.Queue[tuple[Callable[..., None], tuple[Any, ...]]] = queue.Queue()
+        self._closing = threading.Event()
+        self._next_refresh = 0.0
+        self._episodes_key: tuple[Any, ...] = ()
+        self.server = viser.ViserServer(host="127.0.0.1", port=port, label="MotorMind", verbose=False)
+        self.port = int(self.server.get_port())
+        self.server.scene.set_up_direction("+z")
+        self.server.scene.add_grid("/grid", width=1.6, height=1.4, cell_size=0.1, position=(0.35, 0.0, 0.0))
+        self.server.initial_camera.position = (1.55, -1.25, 0.95)
+        self.server.initial_camera.look_at = (0.35, 0.0, 0.12)
+        self.server.on_client_connect(lambda client: self.post(self._connect, client))
+        self.server.on_client_disconnect(lambda client: self.post(self._disconnect, client.client_id))
+        self._thread = threading.Thread(target=self._run, name="dashboard", daemon=True)
+        self._thread.start()
+
+    # ---- who is connected ------------------------------------------------------------------
+    def role_of(self, client_id: int) -> str | None:
+        """The role the proxy vouched for on this client's WebSocket upgrade (None: not via the proxy)."""
+        conn = getattr(self.server._websock_server, "_live_connections", {}).get(client_id)
+        request = getattr(conn, "request", None)
+        if request is None:
+            return None
+        headers = request.headers
+        if not secrets.compare_digest(str(headers.get(SECRET_HEADER, "")), self.secret):
+            return None
+        role = headers.get(ROLE_HEADER)
+        return role if role in ROLES else None
+
+    def _connect(self, client: viser.ClientHandle) -> None:
+        role = self.role_of(client.client_id)
+        view = View(self, client, role)
+        self.views[client.client_id] = view
+        self._next_refresh = 0.0
+
+    def _disconnect(self, client_id: int) -> None:
+        view = self.views.pop(client_id, None)
+        if view is not None:
+            view.close()
+
+    # ---- the worker thread -----------------------------------------------------------------
+    def post(self, fn: Callable[..., None], *args: Any) -> None:
+        self._queue.put((fn, args))
+
+    def refresh_now(self) -> None:
+        self._next_refresh = 0.0
+        self._episodes_key = ()
+
+    def _run(self) -> None:
+        while not self._closing.is_set():
+            try:
+                items = [self._queue.get(timeout=0.05)]
+            except queue.Empty:
+                items = []
+            while len(items) < 500:
+                try:
+                    items.append(self._queue.get_nowait())
+                except queue.Empty:
+                    break
+            for fn, args in items:
+                self._call(fn, *args)
+            if time.monotonic() >= self._next_refresh:
+                self._next_refresh = time.monotonic() + REFRESH_S
+                self._call(self._refresh)
+            for view in list(self.views.values()):
+                self._call(view.tick)
+                self._call(view.render)
+
+    def _call(self, fn: Callable[..., None], *args: Any) -> None:
+        try:
+            fn(*args)
+        except Exception:
+            log.exception("dashboard: %s failed", getattr(fn, "__qualname__", fn))
+
+    def _refresh(self) -> None:
+        if not self.views:
+            return
+        episodes = self.control.episodes(30)
+        self.episode_info = {e["id"]: e for e in episodes}
+        key = tuple((e["id"], e["status"]) for e in episodes)
+        if key == self._episodes_key:
+            return
+        self._episodes_key = key
+        for view in list(self.views.values()):
+            self._call(view.on_episodes, episodes)
+
+    def stop(self) -> None:
+        self._closing.set()
+        self._thread.join(5)
+        for view in list(self.views.values()):
+            view.close()
+        self.server.stop()
+
+
+def start_dashboard(control: Control, port: int = 8080, secret: str | None = None) -> Dashboard:
+    """Start viser on 127.0.0.1:`port` (0 or a busy port: the next free one; see `.port`)."""
+    return Dashboard(control, port, secret)

@@ -1,0 +1,73 @@
+"""Replay of a stored episode: its whole record, a cursor in time, and the keyframes under it.
+
+Seeking forward folds the next events into the state; seeking back rebuilds it from the start
+(thousands of events fold in milliseconds). Camera images are the stored keyframes: the newest
+kept frame at or before the cursor (not every frame event has one).
+"""
+
+from __future__ import annotations
+
+import bisect
+from typing import Any
+
+from web.control import Control
+from web.state import EpisodeState
+
+PAGE = 2000
+MAX_EVENTS = 500_000
+FRAME_TRIES = 25
+
+
+class Timeline:
+    def __init__(self, control: Control, episode_id: str) -> None:
+        self.control, self.episode_id = control, episode_id
+        self.events: list[dict[str, Any]] = []
+        since = 0
+        while len(self.events) < MAX_EVENTS:
+            page = control.events(episode_id, since, PAGE)
+            self.events.extend(page)
+            if len(page) < PAGE:
+                break
+            since = int(page[-1]["seq"]) + 1
+        self.times = [float(e["t_wall"]) for e in self.events]
+        self.duration = self.times[-1] if self.times else 0.0
+        self.frames: dict[str, list[int]] = {}
+        for e in self.events:
+            if e["kind"] == "frame" and (e.get("payload") or {}).get("camera"):
+                self.frames.setdefault(str(e["payload"]["camera"]), []).append(int(e["seq"]))
+        self._jpegs: dict[tuple[str, int], bytes | None] = {}
+        self.state = EpisodeState()
+        self.cursor = 0
+        self.t = -1.0
+
+    def seek(self, t: float) -> EpisodeState:
+        """The state with every event at or before `t` (seconds from the episode's start)."""
+        t = max(0.0, min(t, self.duration))
+        end = bisect.bisect_right(self.times, t)
+        if end < self.cursor:
+            self.state, self.cursor = EpisodeState(), 0
+        for e in self.events[self.cursor:end]:
+            self.state.apply(e)
+        self.cursor, self.t = end, t
+        if not self.state.episode_id:
+            self.state.episode_id = self.episode_id
+        return self.state
+
+    def frame(self, camera: str) -> tuple[int, bytes] | None:
+        """The newest stored keyframe of `camera` at or before the cursor."""
+        seqs = self.frames.get(camera, [])
+        latest = self.state.frames.get(camera)
+        if latest is None:
+            return None
+        i = bisect.bisect_right(seqs, latest) - 1
+        tries = 0
+        while i >= 0 and tries < FRAME_TRIES:
+            key = (camera, seqs[i])
+            if key not in self._jpegs:
+                tries += 1
+                self._jpegs[key] = self.control.frame(self.episode_id, seqs[i], camera)
+            jpeg = self._jpegs[key]
+            if jpeg is not None:
+                return seqs[i], jpeg
+            i -= 1
+        return None

@@ -1,0 +1,212 @@
+"""The 3D mirror: bodies and geoms from `scene_description`, poses from `scene_poses`, camera
+frustums with their images, the proposed action path and the Locator's target with its rays.
+
+It draws into any viser `SceneApi` (the server's, or one client's), in metres (events are mm).
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+import viser
+import viser.transforms as tf
+
+from web.state import EpisodeState
+
+ROOT = "/mm"
+MM = 0.001
+PATH_COLOUR = (255, 140, 0)
+TARGET_COLOUR = (214, 51, 132)
+RAY_COLOUR = (214, 51, 132)
+FRUSTUM_COLOURS = {"fixed": (40, 40, 40), "wrist": (28, 126, 214)}
+
+
+def _name(text: str) -> str:
+    return "".join(c if c.isalnum() or c in "_-" else "_" for c in text) or "_"
+
+
+def _rgb(rgba: list[float]) -> tuple[int, int, int]:
+    return (int(rgba[0] * 255), int(rgba[1] * 255), int(rgba[2] * 255))
+
+
+def _se3(pos_mm: list[float], wxyz: list[float]) -> tf.SE3:
+    return tf.SE3.from_rotation_and_translation(tf.SO3(np.asarray(wxyz, dtype=float)),
+                                                np.asarray(pos_mm, dtype=float) * MM)
+
+
+class SceneMirror:
+    """Keeps one scene API in step with an `EpisodeState`; cheap to call `sync` often."""
+
+    def __init__(self, scene: viser.SceneApi) -> None:
+        self.scene = scene
+        self._key: tuple[str, int] | None = None
+        self._frames: dict[str, Any] = {}
+        self._cameras: dict[str, dict[str, Any]] = {}
+        self._frustums: dict[str, Any] = {}
+        self._wrist_pending: dict[str, dict[str, Any]] = {}
+        self._poses_seq = -1
+        self._path_key: tuple[str, int] = ("", -1)
+        self._target_key: tuple[str, int] = ("", -1)
+        self.built = False
+        self._root: Any = None
+
+    # ---- whole scene -------------------------------------------------------------------
+    def clear(self) -> None:
+        """Remove everything: the root node's removal cascades to every node below it."""
+        if self._root is not None:
+            self._root.remove()
+        self._root = None
+        self._h_path = self._h_path_end = self._h_target = self._h_rays = None
+        self._frames.clear()
+        self._frustums.clear()
+        self._cameras.clear()
+        self._wrist_pending.clear()
+        self._key, self._poses_seq, self.built = None, -1, False
+        self._path_key, self._target_key = ("", -1), ("", -1)
+
+    def _remove(self, name: str) -> None:
+        handle = getattr(self, f"_h_{name}", None)
+        if handle is not None:
+            handle.remove()
+            setattr(self, f"_h_{name}", None)
+
+    def sync(self, s: EpisodeState) -> None:
+        key = (s.episode_id, s.scene_seq)
+        if s.scene is not None and key != self._key:
+            self.clear()
+            self._build(s.scene)
+            self._key = key
+        if s.poses_seq != self._poses_seq:
+            self._poses_seq = s.poses_seq
+            self._apply_poses(s.poses)
+        if (s.episode_id, s.path_seq) != self._path_key:
+            self._path_key = (s.episode_id, s.path_seq)
+            self._draw_path(s.path_mm)
+        if (s.episode_id, s.target_seq) != self._target_key:
+            self._target_key = (s.episode_id, s.target_seq)
+            self._draw_target(s.target)
+
+    def _ensure_root(self) -> None:
+        if self._root is None:
+            self._root = self.scene.add_frame(ROOT, show_axes=False)
+
+    def _build(self, desc: dict[str, Any]) -> None:
+        self._ensure_root()
+        for body in desc.get("bodies") or []:
+            frame = self._body_frame(str(body.get("name", "body")))
+            base = f"{frame.name}/g"
+            for i, geom in enumerate(body.get("geoms") or []):
+                self._add_geom(f"{base}{i}", geom)
+        for cam in desc.get("cameras") or []:
+            self._add_camera(cam)
+        self.built = True
+
+    def _body_frame(self, name: str) -> Any:
+        frame = self._frames.get(name)
+        if frame is None:
+            frame = self.scene.add_frame(f"{ROOT}/b/{_name(name)}", show_axes=False)
+            self._frames[name] = frame
+        return frame
+
+    def _add_geom(self, path: str, g: dict[str, Any]) -> None:
+        size = [float(v) * MM for v in (g.get("size_mm") or [10.0, 10.0, 10.0])] + [0.0, 0.0, 0.0]
+        rgba = list(g.get("rgba") or [0.6, 0.6, 0.6, 1.0])
+        colour, opacity = _rgb(rgba), (float(rgba[3]) if float(rgba[3]) < 1.0 else None)
+        pose: dict[str, Any] = {"position": np.asarray(g.get("pos_mm") or [0, 0, 0], dtype=float) * MM,
+                "wxyz": np.asarray(g.get("quat_wxyz") or [1, 0, 0, 0], dtype=float)}
+        kind = g.get("type")
+        if kind == "box":
+            self.scene.add_box(path, colour, (2 * size[0], 2 * size[1], 2 * size[2]), opacity=opacity, **pose)
+        elif kind == "sphere":
+            self.scene.add_icosphere(path, size[0], colour, opacity=opacity, subdivisions=2, **pose)
+        elif kind == "cylinder":
+            self.scene.add_cylinder(path, size[0], 2 * size[1], colour, opacity=opacity, **pose)
+        elif kind == "capsule":
+            self.scene.add_frame(path, show_axes=False, **pose)
+            self.scene.add_cylinder(f"{path}/c", size[0], 2 * size[1], colour, opacity=opacity)
+            for end, z in (("a", size[1]), ("b", -size[1])):
+                self.scene.add_icosphere(f"{path}/{end}", size[0], colour, opacity=opacity, subdivisions=2,
+                                         position=(0.0, 0.0, z))
+        elif kind == "plane":
+            half_x, half_y = size[0] or 1.0, size[1] or 1.0
+            self.scene.add_box(path, colour, (2 * half_x, 2 * half_y, 0.001), opacity=opacity,
+                               position=pose["position"] - np.array([0.0, 0.0, 0.0005]), wxyz=pose["wxyz"])
+
+    def _add_camera(self, cam: dict[str, Any]) -> None:
+        name = str(cam.get("name", "camera"))
+        width, height, fy = float(cam.get("width", 320)), float(cam.get("height", 240)), float(cam.get("fy", 300))
+        self._cameras[name] = cam
+        pose = np.asarray(cam.get("pose") or np.eye(4).tolist(), dtype=float)
+        pose[:3, 3] *= MM
+        mounted = str(cam.get("mounted", "fixed"))
+        frustum_args: dict[str, Any] = {"fov": 2 * math.atan(height / 2 / fy), "aspect": width / height, "scale": 0.07,
+                        "thickness": 0.002, "color": FRUSTUM_COLOURS.get(mounted, (40, 40, 40))}
+        if mounted == "wrist":
+            self._wrist_pending[name] = {"pose": tf.SE3.from_matrix(pose), "args": frustum_args,
+                                         "body": str(cam.get("body") or "tcp")}
+            return
+        se3 = tf.SE3.from_matrix(pose)
+        self._frustums[name] = self.scene.add_camera_frustum(
+            f"{ROOT}/cam/{_name(name)}", wxyz=se3.rotation().wxyz, position=se3.translation(), **frustum_args)
+
+    def _apply_poses(self, poses: dict[str, dict[str, Any]]) -> None:
+        if not self.built:
+            return
+        for name, pose in poses.items():
+            frame = self._body_frame(name)
+            frame.position = np.asarray(pose["pos_mm"], dtype=float) * MM
+            frame.wxyz = np.asarray(pose["quat_wxyz"], dtype=float)
+        for name, pending in list(self._wrist_pending.items()):
+            body = poses.get(pending["body"])
+            if body is None:
+                continue
+            rel = _se3(body["pos_mm"], body["quat_wxyz"]).inverse() @ pending["pose"]
+            parent = self._body_frame(pending["body"]).name
+            self._frustums[name] = self.scene.add_camera_frustum(
+                f"{parent}/cam_{_name(name)}", wxyz=rel.rotation().wxyz, position=rel.translation(), **pending["args"])
+            del self._wrist_pending[name]
+
+    def set_camera_image(self, camera: str, rgb: np.ndarray) -> None:
+        frustum = self._frustums.get(camera)
+        if frustum is not None:
+            frustum.image = rgb
+
+    # ---- the proposed path and the target ---------------------------------------------
+    def _draw_path(self, path_mm: list[list[float]]) -> None:
+        self._remove("path")
+        self._remove("path_end")
+        if len(path_mm) < 2:
+            return
+        self._ensure_root()
+        pts = np.asarray(path_mm, dtype=float) * MM
+        segments = np.stack([pts[:-1], pts[1:]], axis=1)
+        self._h_path = self.scene.add_line_segments(f"{ROOT}/path", segments, PATH_COLOUR, thickness=0.004)
+        self._h_path_end = self.scene.add_icosphere(f"{ROOT}/path_end", 0.008, PATH_COLOUR, position=pts[-1])
+
+    def _draw_target(self, target: dict[str, Any] | None) -> None:
+        self._remove("target")
+        self._remove("rays")
+        if not target or not target.get("located") or target.get("position_mm") is None:
+            return
+        self._ensure_root()
+        centre = np.asarray(target["position_mm"], dtype=float)
+        radius = max(float(target.get("uncertainty_mm") or 0.0), 4.0) * MM
+        self._h_target = self.scene.add_icosphere(f"{ROOT}/target", radius, TARGET_COLOUR, opacity=0.45,
+                                                  position=centre * MM)
+        segments = []
+        for ray in target.get("rays") or []:
+            origin = np.asarray(ray.get("origin") or [0, 0, 0], dtype=float)
+            direction = np.asarray(ray.get("direction") or [0, 0, 1], dtype=float)
+            norm = float(np.linalg.norm(direction)) or 1.0
+            length = float(np.linalg.norm(centre - origin)) * 1.1
+            segments.append([origin * MM, (origin + direction / norm * length) * MM])
+        if segments:
+            self._h_rays = self.scene.add_line_segments(f"{ROOT}/rays", np.asarray(segments), RAY_COLOUR,
+                                                        thickness=0.0015)
+
+    _h_path: Any = None
+    _h_path_end: Any = None
+    _h_target: Any = None
+    _h_rays: Any = None
