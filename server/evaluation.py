@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import multiprocessing
 from concurrent.futures import ProcessPoolExecutor
 from typing import Any
 
@@ -40,6 +41,8 @@ def ablation_table(seeds: list[int], configs: list[str], noise: str, latency_ms:
     if unknown:
         raise ValueError(f"unknown configuration(s) {unknown}; valid: {list(ABLATION_CONFIGS)}")
     jobs = [(c, seed, noise, latency_ms, suite) for c in configs for seed in seeds]
-    with ProcessPoolExecutor(max_workers=workers) as pool:
+    # spawn, not fork: forking a process that runs simulator, monitor and server threads can
+    # copy a held lock into the child and deadlock it.
+    with ProcessPoolExecutor(max_workers=workers, mp_context=multiprocessing.get_context("spawn")) as pool:
         results = list(pool.map(run_seeded, jobs))
     return {c: aggregate(r for r in results if r["config"] == c) for c in configs}, results

@@ -47,3 +47,6 @@ def test_oracle_run_succeeds_on_seeds_0_to_4(task_id: str, capsys: pytest.Captur
         assert summary["oracle"] is True and summary["backend"] == "oracle"
         assert summary["success"] is True, f"{task_id} seed {seed}: {summary}"
         assert summary["failure"] is None
+        if get_task(task_id).interventions:
+            # Scene-shift and prompt-shift tasks must actually have shifted: success counts only then.
+            assert summary["interventions"]["triggered"], f"{task_id} seed {seed}: no intervention fired"
