@@ -43,6 +43,6 @@ class RoleCaller:
         self.log.emit(
             "vlm_call", role=request.role, backend=result.backend, model=result.model, oracle=backend.is_oracle,
             ok=True, latency_s=round(result.latency_s, 4), prompt_tokens=result.prompt_tokens,
-            completion_tokens=result.completion_tokens, attempts=result.attempts,
+            completion_tokens=result.completion_tokens, attempts=result.attempts, raw_text=result.raw_text,
         )
         return result

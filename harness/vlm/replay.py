@@ -23,21 +23,55 @@ from harness.vlm.protocol import T, VLMRequest, VLMResult
 from harness.vlm.recording import request_hash
 
 
+def records_from_events(events: Iterable[Mapping[str, Any]]) -> list[dict[str, Any]]:
+    """Replay records from an episode's event log: every successful `vlm_call` event carries
+    the role, the model's raw answer text and whether it came from the oracle."""
+    out: list[dict[str, Any]] = []
+    for e in events:
+        if e.get("kind") != "vlm_call":
+            continue
+        p = e.get("payload") or {}
+        if p.get("ok") and isinstance(p.get("raw_text"), str):
+            out.append({"role": p["role"], "raw_text": p["raw_text"], "oracle": bool(p.get("oracle")),
+                        "model": p.get("model"), "backend": p.get("backend")})
+    return out
+
+
+def _as_records(data: Any, p: Path) -> list[dict[str, Any]]:
+    if isinstance(data, dict) and isinstance(data.get("events"), list):  # a GET /episodes/{id}/events page
+        data = data["events"]
+    if not isinstance(data, list) or not all(isinstance(r, dict) for r in data):
+        raise VLMError(f"replay file {p} must hold a list of record objects (or an episode's events)")
+    if data and all("kind" in r and "payload" in r for r in data):
+        records = records_from_events(data)
+        if not records:
+            raise VLMError(f"replay file {p} holds events but no vlm_call events with answer text")
+        return records
+    return data
+
+
 def load_records(path: str | os.PathLike[str]) -> list[dict[str, Any]]:
-    """Read records from a JSON lines file (or a file holding one JSON array)."""
+    """Read records from a JSON lines file or a JSON array: recorded exchanges (RecordingVLM)
+    or an episode's event log (each line an event, or a GET /episodes/{id}/events page)."""
     p = Path(path)
     try:
         text = p.read_text(encoding="utf-8")
     except OSError as exc:
         raise VLMError(f"cannot read replay file {p}: {exc}") from exc
-    if text.lstrip().startswith("["):
+    stripped = text.lstrip()
+    if stripped.startswith("["):
         try:
             data = json.loads(text)
         except json.JSONDecodeError as exc:
             raise VLMError(f"replay file {p} is not valid JSON: {exc}") from exc
-        if not isinstance(data, list) or not all(isinstance(r, dict) for r in data):
-            raise VLMError(f"replay file {p} must hold a list of record objects")
-        return data
+        return _as_records(data, p)
+    if stripped.startswith("{"):  # one object (an events page, or a single record) or JSON lines
+        try:
+            whole = json.loads(text)
+        except json.JSONDecodeError:
+            whole = None
+        if isinstance(whole, dict):
+            return _as_records(whole if "events" in whole else [whole], p)
     records: list[dict[str, Any]] = []
     for lineno, line in enumerate(text.splitlines(), start=1):
         if not line.strip():
@@ -49,7 +83,7 @@ def load_records(path: str | os.PathLike[str]) -> list[dict[str, Any]]:
         if not isinstance(rec, dict):
             raise VLMError(f"{p}:{lineno}: a record must be a JSON object")
         records.append(rec)
-    return records
+    return _as_records(records, p)
 
 
 class ReplayVLM:

@@ -80,3 +80,19 @@ def test_noisy_oracle_run_reports_its_noise(capsys: pytest.CaptureFixture[str]) 
     summary = _last_json(capsys)
     assert "wrong_target=0.3" in summary["backend_label"] and "ORACLE" in summary["backend_label"]
     assert summary["status"] == "finished"
+
+
+def test_an_episode_replays_from_its_own_event_log(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    """Every model exchange is in the episode's events, so any stored episode can be replayed."""
+    from sim.env import TaskEnv
+    from sim.tasks import get_task
+
+    events: list = []
+    with TaskEnv(get_task("put_butter_in_basket"), seed=4) as env:
+        first = env.run_episode(sinks=[events.append])
+    log = tmp_path / "events.jsonl"
+    log.write_text("\n".join(e.model_dump_json() for e in events))
+    assert main(["run", "put_butter_in_basket", "--seed", "4", "--backend", "replay", "--replay-from", str(log),
+                 "--json", "--quiet"]) == 0
+    second = _last_json(capsys)
+    assert second["success"] and first["success"] and second["cycles"] == first["cycles"]
