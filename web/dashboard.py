@@ -45,6 +45,9 @@ class Dashboard:
         self.server = viser.ViserServer(host="127.0.0.1", port=port, label="MotorMind", verbose=False)
         self.port = int(self.server.get_port())
         self.server.scene.set_up_direction("+z")
+        self.server.scene.configure_default_lights(True, cast_shadow=False)  # shadows: most of a software render
+        self.server.scene.configure_environment_map(None)  # so is the environment map; light it plainly instead
+        self.server.scene.add_light_hemisphere("/light/sky", intensity=1.6)
         self.server.scene.add_grid("/grid", width=1.6, height=1.4, cell_size=0.1, position=(0.35, 0.0, 0.0))
         self.server.initial_camera.position = (1.55, -1.25, 0.95)
         self.server.initial_camera.look_at = (0.35, 0.0, 0.12)
@@ -88,7 +91,7 @@ class Dashboard:
     def _run(self) -> None:
         while not self._closing.is_set():
             try:
-                items = [self._queue.get(timeout=0.05)]
+                items = [self._queue.get(timeout=0.02)]
             except queue.Empty:
                 items = []
             while len(items) < 500:

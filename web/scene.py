@@ -116,23 +116,27 @@ class SceneMirror:
         colour, opacity = _rgb(rgba), (float(rgba[3]) if float(rgba[3]) < 1.0 else None)
         pose: dict[str, Any] = {"position": np.asarray(g.get("pos_mm") or [0, 0, 0], dtype=float) * MM,
                 "wxyz": np.asarray(g.get("quat_wxyz") or [1, 0, 0, 0], dtype=float)}
+        pose.update(cast_shadow=False, receive_shadow=False)
         kind = g.get("type")
         if kind == "box":
             self.scene.add_box(path, colour, (2 * size[0], 2 * size[1], 2 * size[2]), opacity=opacity, **pose)
         elif kind == "sphere":
-            self.scene.add_icosphere(path, size[0], colour, opacity=opacity, subdivisions=2, **pose)
+            self.scene.add_icosphere(path, size[0], colour, opacity=opacity, subdivisions=1, **pose)
         elif kind == "cylinder":
-            self.scene.add_cylinder(path, size[0], 2 * size[1], colour, opacity=opacity, **pose)
+            self.scene.add_cylinder(path, size[0], 2 * size[1], colour, opacity=opacity, radial_segments=16, **pose)
         elif kind == "capsule":
-            self.scene.add_frame(path, show_axes=False, **pose)
-            self.scene.add_cylinder(f"{path}/c", size[0], 2 * size[1], colour, opacity=opacity)
+            self.scene.add_frame(path, show_axes=False, position=pose["position"], wxyz=pose["wxyz"])
+            self.scene.add_cylinder(f"{path}/c", size[0], 2 * size[1], colour, opacity=opacity, radial_segments=16,
+                                    cast_shadow=False,
+                                    receive_shadow=False)
             for end, z in (("a", size[1]), ("b", -size[1])):
-                self.scene.add_icosphere(f"{path}/{end}", size[0], colour, opacity=opacity, subdivisions=2,
-                                         position=(0.0, 0.0, z))
+                self.scene.add_icosphere(f"{path}/{end}", size[0], colour, opacity=opacity, subdivisions=1,
+                                         position=(0.0, 0.0, z), cast_shadow=False, receive_shadow=False)
         elif kind == "plane":
             half_x, half_y = size[0] or 1.0, size[1] or 1.0
             self.scene.add_box(path, colour, (2 * half_x, 2 * half_y, 0.001), opacity=opacity,
-                               position=pose["position"] - np.array([0.0, 0.0, 0.0005]), wxyz=pose["wxyz"])
+                               position=pose["position"] - np.array([0.0, 0.0, 0.0005]), wxyz=pose["wxyz"],
+                               cast_shadow=False, receive_shadow=False)
 
     def _add_camera(self, cam: dict[str, Any]) -> None:
         name = str(cam.get("name", "camera"))

@@ -25,6 +25,7 @@ if TYPE_CHECKING:
     from web.dashboard import Dashboard
 
 FRUSTUM_IMAGE_PERIOD_S = 0.25
+RENDER_PERIOD_S = 0.05  # at most 20 redraws a second per client: poses at 10 Hz or more, no flood
 OPERATOR_ONLY = ("prompt", "launch", "outcome")
 
 
@@ -52,6 +53,7 @@ class View:
         self.playing = False
         self._play_clock = 0.0
         self.dirty = True
+        self._rendered_at = 0.0
         self._episode_labels: dict[str, str] = {}
         gui = client.gui
         self.status_html = gui.add_html("", order=0)
@@ -236,9 +238,15 @@ class View:
             handle.content = html
 
     def render(self) -> None:
-        if not self.dirty:
+        now = time.monotonic()
+        if not self.dirty or now - self._rendered_at < RENDER_PERIOD_S:
             return
+        self._rendered_at = now
         self.dirty = False
+        with self.client.atomic():
+            self._draw()
+
+    def _draw(self) -> None:
         s = self.state
         mode = "replay" if self.mode == "replay" else ("live · following latest" if self.follow_latest else "live")
         status = panels.status_panel(s, mode, self.task)
