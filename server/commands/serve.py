@@ -87,6 +87,10 @@ def cmd_serve(args: argparse.Namespace) -> int:
           f"store: {store_url}", file=sys.stderr)
     if importlib.util.find_spec("web.dashboard") is None:
         print("motormind: dashboard not available in this build (web.dashboard missing)", file=sys.stderr)
+    elif settings.dashboard:
+        print(f"motormind: dashboard at http://{settings.host}:{settings.port}/dashboard/"
+              f"{'?token=TOKEN' if settings.auth_enabled else ''} (viser on 127.0.0.1:{settings.dashboard_port})",
+              file=sys.stderr)
     config = uvicorn.Config(create_app(settings), host=settings.host, port=settings.port, log_level=args.log_level,
                             ws_max_size=1 << 20, timeout_graceful_shutdown=10,
                             ws_per_message_deflate=settings.ws_compression)
