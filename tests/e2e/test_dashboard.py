@@ -18,7 +18,7 @@ from tests.server.live import Live
 os.environ.setdefault("MUJOCO_GL", "egl")
 OPERATOR, VIEWER = "op-secret-token", "viewer-secret-token"
 SHOTS = Path(__file__).resolve().parents[2] / "artifacts" / "dashboard"
-ORACLE_LATENCY_MS = 700
+ORACLE_LATENCY_MS = 1000  # a slow model keeps the episode running through the prompt change and Stop
 
 
 @pytest.fixture(scope="module")
