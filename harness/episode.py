@@ -110,6 +110,7 @@ class Episode:
             backend=self.backend.name, oracle=self.backend.is_oracle,
         )
         self.log.emit("episode_end", **result.model_dump(mode="json"))
+        self.log.close()
         return result
 
     def _describe_scene(self) -> None:

@@ -60,6 +60,17 @@ class EventLog:
         self._events: list[Event] = []
         self._lock = threading.Lock()
         self._t0 = time.monotonic()
+        self._closed = False
+
+    def close(self) -> None:
+        """No further events: late background answers after the episode's end are not part of it."""
+        with self._lock:
+            self._closed = True
+
+    @property
+    def closed(self) -> bool:
+        with self._lock:
+            return self._closed
 
     def add_sink(self, sink: EventSink) -> None:
         with self._lock:
@@ -75,6 +86,8 @@ class EventLog:
                 kind=kind,
                 payload=payload,
             )
+            if self._closed:  # after episode_end nothing more is recorded or sent
+                return event
             self._events.append(event)
             sinks = list(self._sinks)
         for sink in sinks:

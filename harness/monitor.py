@@ -120,8 +120,9 @@ class AttemptMonitor:
                                message=f"monitor call failed: {err}", discarded=False)
             return
         if not self.active:
-            self._log.emit("alert", role=spec.name, level=report.level, category=report.category, attempt=self.key,
-                           message=report.message, discarded=True)
+            if not self._log.closed:  # recorded as discarded, unless the episode itself has ended
+                self._log.emit("alert", role=spec.name, level=report.level, category=report.category,
+                               attempt=self.key, message=report.message, discarded=True)
             return
         if report.level == "none":
             return

@@ -44,8 +44,10 @@ def chromium_path() -> str:
     return CHROMIUM
 
 
-@pytest.fixture(scope="session")
+@pytest.fixture(scope="module")
 def browser(chromium_path: str) -> Iterator[Any]:
+    # Module scope: Playwright's sync API keeps an asyncio loop running in the main thread while
+    # it is open, which breaks `asyncio.run` in any test collected after it.
     try:
         from playwright.sync_api import sync_playwright
     except ImportError:

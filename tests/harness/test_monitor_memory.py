@@ -79,10 +79,13 @@ def test_monitor_stop_drops_the_queued_placement(env: TaskEnv, schedule: str) ->
 
 def test_late_monitor_answer_from_an_ended_attempt_is_discarded(env: TaskEnv) -> None:
     slow = env.oracle(OracleNoise(latency_ms=600.0))
+    # A slow executor keeps the second attempt running well past the first attempt's in-flight
+    # monitor call, so that call's answer arrives while a newer attempt is active.
+    slow_executor = env.oracle(OracleNoise(latency_ms=400.0))
     events: list[Event] = []
     config = EpisodeConfig(budgets=Budgets(attempts_per_subgoal=2))
     summary = env.run_episode(config, backend=env.oracle(), sinks=[events.append], monitor_period_s=0.05,
-                              per_role={"motion_supervisor": slow, "scene_monitor": slow})
+                              per_role={"motion_supervisor": slow, "scene_monitor": slow, "executor": slow_executor})
     assert summary["success"]
     ends = [e for e in events if e.kind == "subgoal_end"]
     first_end = ends[0].seq
