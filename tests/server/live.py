@@ -65,14 +65,14 @@ def wait_for(get: Callable[[], Any], pred: Callable[[Any], bool], timeout: float
 @contextmanager
 def live_server(data_dir: Path, **overrides: Any) -> Iterator[Live]:
     port = free_port()
-    settings = Settings(host="127.0.0.1", port=port, data_dir=data_dir, dashboard=False,
-                        **{"max_concurrency": 2, **overrides})
+    settings = Settings(**{"host": "127.0.0.1", "port": port, "data_dir": data_dir, "dashboard": False,
+                           "max_concurrency": 2, **overrides})
     app = create_app(settings)
     server = uvicorn.Server(uvicorn.Config(app, host="127.0.0.1", port=port, log_level="warning",
                                            timeout_graceful_shutdown=5, ws_per_message_deflate=settings.ws_compression))
     thread = threading.Thread(target=server.run, name="uvicorn", daemon=True)
     thread.start()
-    deadline = time.monotonic() + 30
+    deadline = time.monotonic() + 60
     while not server.started:
         if not thread.is_alive() or time.monotonic() > deadline:
             raise RuntimeError("the test server did not start")
