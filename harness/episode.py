@@ -259,16 +259,23 @@ class Episode:
 
     def observe(self) -> Observation:
         obs = self.robot.observe()
-        if self.frame_sink is not None and self.config.keyframe_every_cycle:
-            for name in obs.frames:
-                event = self.log.emit("frame", camera=name, t_sim_frame=obs.frames[name].t_sim)
-                self.frame_sink(event.seq, name, obs)
+        self._emit_frames(obs)
         if obs.state.fault:
             raise EpisodeEnd("failed", "robot_fault", obs.state.fault)
         return obs
 
     def observe_for_monitor(self) -> Observation:
-        return self.robot.observe()
+        """The monitor's observations are frames too: viewers see the scene between cycles."""
+        obs = self.robot.observe()
+        self._emit_frames(obs)
+        return obs
+
+    def _emit_frames(self, obs: Observation) -> None:
+        if self.frame_sink is None or not self.config.keyframe_every_cycle or self.log.closed:
+            return
+        for name in obs.frames:
+            event = self.log.emit("frame", camera=name, t_sim_frame=obs.frames[name].t_sim)
+            self.frame_sink(event.seq, name, obs)
 
     def check_operator(self) -> None:
         if self.operator.estopped:
