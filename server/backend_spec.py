@@ -4,11 +4,12 @@ from __future__ import annotations
 
 from typing import Literal
 
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import BaseModel, ConfigDict, Field, field_validator
 
 from harness.vlm import OpenAIClient, OpenAIConfig, RecordingVLM, ReplayVLM
 from harness.vlm.protocol import VLM
 from sim.env import TaskEnv
+from sim.errors import SimError
 from sim.oracle.noise import OracleNoise
 
 BackendName = Literal["oracle", "openai", "replay"]
@@ -37,6 +38,15 @@ class BackendSpec(BaseModel):
     oracle_latency_ms: float = Field(default=0.0, ge=0.0, le=60000.0)
     replay_from: str | None = None
     record_to: str | None = None
+
+    @field_validator("oracle_noise")
+    @classmethod
+    def _noise(cls, v: str) -> str:
+        try:
+            OracleNoise.parse(v)
+        except SimError as err:
+            raise ValueError(str(err)) from None
+        return v
 
     def label(self) -> str:
         if self.name == "oracle":

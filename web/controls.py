@@ -38,6 +38,9 @@ class Controls:
     backend: Any = None
     clock: Any = None
     latency_ms: Any = None
+    noise: Any = None
+    base_url: Any = None
+    model: Any = None
     ablations: dict[str, Any] = field(default_factory=dict)
     launch: Any = None
     replay_pick: Any = None
@@ -89,6 +92,9 @@ def build_controls(view: View, gui: viser.GuiApi, tasks: list[str], backends: li
                                          initial_value="oracle" if "oracle" in backends or not backends else backends[0])
             c.clock = gui.add_dropdown("Clock", ("paused", "realtime"), initial_value="paused")
             c.latency_ms = gui.add_number("Oracle latency (ms)", 0, min=0, max=60000, step=10)
+            c.noise = gui.add_text("Oracle noise", "", hint="e.g. wrong_target=0.2,premature_done=0.1")
+            c.base_url = gui.add_text("Model server", "", hint="openai: e.g. http://127.0.0.1:8001/v1")
+            c.model = gui.add_text("Model", "", hint="openai: model name (the key comes from the server's env)")
             for name in ABLATIONS:
                 c.ablations[name] = gui.add_checkbox(name, False)
             c.launch = gui.add_button("Launch", color="blue", icon=viser.Icon.ROCKET)
@@ -106,8 +112,25 @@ def build_controls(view: View, gui: viser.GuiApi, tasks: list[str], backends: li
 
 
 def _launch_spec(c: Controls) -> dict[str, Any]:
-    backend: dict[str, Any] = {"name": str(c.backend.value)}
-    if backend["name"] == "oracle" and float(c.latency_ms.value) > 0:
-        backend["oracle_latency_ms"] = float(c.latency_ms.value)
-    return {"task": str(c.task.value), "seed": int(c.seed.value), "backend": backend, "clock": str(c.clock.value),
-            "ablations": [name for name, box in c.ablations.items() if box.value]}
+    return launch_spec(task=str(c.task.value), seed=int(c.seed.value), backend=str(c.backend.value),
+                       clock=str(c.clock.value), latency_ms=float(c.latency_ms.value), noise=str(c.noise.value),
+                       base_url=str(c.base_url.value), model=str(c.model.value),
+                       ablations=[name for name, box in c.ablations.items() if box.value])
+
+
+def launch_spec(*, task: str, seed: int, backend: str, clock: str, latency_ms: float = 0.0, noise: str = "",
+                base_url: str = "", model: str = "", ablations: list[str] | None = None) -> dict[str, Any]:
+    """The launch form's values as a launch request; fields that do not apply to the chosen
+    backend are left out (the service validates the rest and reports errors)."""
+    spec: dict[str, Any] = {"name": backend}
+    if backend == "oracle":
+        if latency_ms > 0:
+            spec["oracle_latency_ms"] = latency_ms
+        if noise.strip():
+            spec["oracle_noise"] = noise.strip()
+    elif backend == "openai":
+        if base_url.strip():
+            spec["base_url"] = base_url.strip()
+        if model.strip():
+            spec["model"] = model.strip()
+    return {"task": task, "seed": seed, "backend": spec, "clock": clock, "ablations": list(ablations or [])}
