@@ -13,7 +13,7 @@ rack, stove and obstacle tasks need fixtures we do not model.
 
 from __future__ import annotations
 
-from sim.tasks.interventions import InterventionSpec, ReplaceInstruction, displace, gripper_near, transport
+from sim.tasks.intervention_spec import InterventionSpec, ReplaceInstruction, displace, gripper_near, transport
 from sim.tasks.registry import register
 from sim.tasks.spec import TaskSpec
 

@@ -5,7 +5,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 from sim.catalog import get_entry
-from sim.tasks.interventions import InterventionSpec
+from sim.tasks.intervention_spec import InterventionSpec
 from sim.tasks.layout import Placement, sample_layout
 from sim.tasks.predicates import Relation
 
