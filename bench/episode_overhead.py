@@ -8,6 +8,7 @@ validation, events): the remainder. Run: `.venv/bin/python bench/episode_overhea
 from __future__ import annotations
 
 import argparse
+import threading
 import time
 from collections import defaultdict
 from collections.abc import Callable
@@ -22,9 +23,13 @@ from sim.oracle.backend import OracleVLM
 from sim.tasks import get_task
 
 TOTALS: dict[str, float] = defaultdict(float)
+BESIDE: dict[str, float] = defaultdict(float)  # time spent on threads that run beside the main loop
 
 
-def timed(owner: Any, attr: str, bucket: str) -> None:
+def timed(owner: Any, attr: str, bucket: str, main_thread_only: bool = False) -> None:
+    """Add the time of every `owner.attr` call to `bucket`. With `main_thread_only`, calls from
+    other threads (the Monitor's and the Memory writer's) go to BESIDE instead: they overlap the
+    main loop, so counting them in the split would count wall time twice."""
     original: Callable[..., Any] = getattr(owner, attr)
 
     def wrapper(*args: Any, **kwargs: Any) -> Any:
@@ -32,7 +37,8 @@ def timed(owner: Any, attr: str, bucket: str) -> None:
         try:
             return original(*args, **kwargs)
         finally:
-            TOTALS[bucket] += time.perf_counter() - t0
+            beside = main_thread_only and threading.current_thread() is not threading.main_thread()
+            (BESIDE if beside else TOTALS)[bucket] += time.perf_counter() - t0
 
     setattr(owner, attr, wrapper)
 
@@ -48,7 +54,7 @@ def main() -> None:
     timed(ArmSim, "physics_step", "physics")
     timed(DiffIK, "solve", "ik")
     timed(DiffIK, "fk", "ik")
-    timed(OracleVLM, "call", "oracle backend")
+    timed(OracleVLM, "call", "oracle backend", main_thread_only=True)
 
     task = get_task(args.task)
     cycles = 0
@@ -69,6 +75,9 @@ def main() -> None:
     for bucket, total in sorted(TOTALS.items(), key=lambda kv: -kv[1]):
         print(f"{bucket:<58} {1000 * total / cycles:9.1f} {100 * total / wall:6.1f}%")
     print(f"{'total':<58} {1000 * wall / cycles:9.1f}")
+    for bucket, total in BESIDE.items():
+        print(f"beside the loop, not in the total: {bucket} on the monitor and memory threads "
+              f"{1000 * total / cycles:.1f} ms/cycle")
     print("note: physics and IK include the simulated motion itself (the paused clock runs it as fast as it can);\n"
           "the oracle bucket includes its privileged snapshot round-trips to the sim thread.")
 

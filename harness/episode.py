@@ -8,6 +8,7 @@ task-level check closes the plan. Operator commands arrive through an `OperatorC
 
 from __future__ import annotations
 
+import threading
 import time
 import uuid
 from collections.abc import Callable
@@ -23,13 +24,17 @@ from harness.memory_writer import MemoryWriter
 from harness.monitor import AttemptMonitor
 from harness.operator import OperatorChannel
 from harness.result import EpisodeResult, EpisodeStatus
-from harness.robot import Robot
+from harness.robot import LiveView, Robot
 from harness.roles.planner import Subgoal, planner_request
 from harness.roles.replanner import replanner_request
 from harness.roles.verifier import verifier_request
 from harness.state import Observation
 from harness.verification import measured_verdict
 from harness.vlm.protocol import VLM, T, VLMRequest
+
+# How old (robot time) a published observation may be for the Monitor to use it rather than ask
+# for a fresh one. SimRobot publishes at 5 Hz while moving and once at the end of each step.
+MONITOR_MAX_AGE_S = 0.25
 
 FrameSink = Callable[[int, str, Observation], None]
 ProgressFn = Callable[[str], None]
@@ -73,6 +78,8 @@ class Episode:
         self.controller = controller or Controller(robot, self.config.envelope)
         self.caller = RoleCaller(backend, self.log, per_role)
         self.frame_sink = frame_sink
+        self._frames_lock = threading.Lock()
+        self._last_emitted: Observation | None = None
         self.progress: ProgressFn = progress or (lambda _line: None)
         self.monitor_period_s = monitor_period_s
         self.cycles = 0
@@ -265,14 +272,21 @@ class Episode:
         return obs
 
     def observe_for_monitor(self) -> Observation:
-        """The monitor's observations are frames too: viewers see the scene between cycles."""
-        obs = self.robot.observe()
+        """What the Monitor looks at: the latest published observation where the embodiment
+        publishes while it moves (`LiveView`), else a fresh one. New observations are frames too,
+        so viewers see the scene between cycles; one already emitted is not emitted again."""
+        robot = self.robot
+        obs = robot.observe_latest(MONITOR_MAX_AGE_S) if isinstance(robot, LiveView) else robot.observe()
         self._emit_frames(obs)
         return obs
 
     def _emit_frames(self, obs: Observation) -> None:
         if self.frame_sink is None or not self.config.keyframe_every_cycle or self.log.closed:
             return
+        with self._frames_lock:  # the main loop and the monitor thread both emit
+            if obs is self._last_emitted:
+                return
+            self._last_emitted = obs
         for name in obs.frames:
             event = self.log.emit("frame", camera=name, t_sim_frame=obs.frames[name].t_sim)
             self.frame_sink(event.seq, name, obs)

@@ -127,3 +127,18 @@ class Robot(Protocol):
     def cameras(self) -> list[CameraModel]: ...
 
     def close(self) -> None: ...
+
+
+@runtime_checkable
+class LiveView(Protocol):
+    """An embodiment that publishes observations while it moves (the Monitor's view).
+
+    Contract: `observe_latest(max_age_s)` returns the latest published observation when it is at
+    most `max_age_s` old (sim or robot time), else a fresh one; it never waits for a running step
+    to finish when a fresh enough published observation exists, and, unlike `observe()`, it does
+    not reset the "measured motion since the previous observation" baseline of `RobotState`,
+    so watching the robot never changes what the Executor is told about its own motion.
+    """
+
+    def observe_latest(self, max_age_s: float) -> Observation: ...
+

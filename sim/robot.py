@@ -9,9 +9,11 @@ while idle, and steps are paced to wall-clock time).
 Control hooks (`add_control_hook`) run on the stepping thread after every control period that
 advances physics: each 50 ms step of a running RobotStep, and each idle tick in realtime mode
 (never while idle in paused mode, where the world is frozen). While a step runs, the thread also
-re-renders the cameras at `publish_hz` (sim time) into the `latest_observation()` slot, as long
-as someone reads that slot (a read within the last `publish_demand_s` wall seconds; None: always):
-three 320x240 renders cost ~28 ms, which would otherwise slow paused batch runs ~2.5x for nobody.
+re-renders the cameras into the `latest_observation()` slot, at most at `publish_hz` (sim time)
+and only once the previous frame has been read (readers pull frames; with `publish_demand_s`
+None it renders at publish_hz regardless), and once more when a step ends while someone has read
+within the last `publish_demand_s` wall seconds, so the slot then shows where the step left the
+scene. Three 320x240 renders cost ~28 ms: rendering for nobody would slow paused batch runs ~2.5x.
 """
 
 from __future__ import annotations
@@ -67,6 +69,7 @@ class SimRobot:
         self.publish_hz = float(publish_hz)
         self.publish_demand_s = publish_demand_s
         self._read_at = -math.inf  # wall (monotonic) time of the last latest_observation()/observe_latest()
+        self._unread = False  # the published observation has not been read since it was rendered
         self._published = 0
         self.name = name
         self.clock: Clock = clock
@@ -170,12 +173,16 @@ class SimRobot:
                 break
         self._publish()
         due = self.publish_hz > 0.0 and float(sim.data.time) - self._last_render_t >= 1.0 / self.publish_hz - 1e-6
-        wanted = self.publish_demand_s is None or time.monotonic() - self._read_at <= self.publish_demand_s
+        # Pulled, not pushed: a new frame only once the last one has been read (at most publish_hz).
+        wanted = self.publish_demand_s is None or not self._unread and self._watched()
         if self._executing and due and wanted:
             self._render(sim, mark=False)
             self._published += 1
         if failure is not None:
             raise failure
+
+    def _watched(self) -> bool:
+        return self.publish_demand_s is not None and time.monotonic() - self._read_at <= self.publish_demand_s
 
     def _run_step(self, step: RobotStep, cancel: CancelToken) -> ActionOutcome:
         if self._idle_fault is not None:
@@ -188,6 +195,16 @@ class SimRobot:
             return self._exec.execute(step, cancel)
         finally:
             self._executing = False
+            self._publish_step_end()
+
+    def _publish_step_end(self) -> None:
+        """Publish the scene as the step left it (for readers, and only if there are any), so a
+        Monitor checking after a motion step sees its end, not a frame from part-way through."""
+        sim = self._sim
+        wanted = self.publish_demand_s is None or self._watched()
+        if self.publish_hz > 0.0 and wanted and float(sim.data.time) > self._last_render_t + 1e-9:
+            self._render(sim, mark=False)
+            self._published += 1
 
     def _fail_pending(self) -> None:
         while True:
@@ -216,7 +233,7 @@ class SimRobot:
         self._last_render_t = t_sim
         obs = Observation(frames=frames, state=state, t_wall=t_wall, t_sim=t_sim)
         with self._lock:
-            self._obs, self._cams = obs, cams
+            self._obs, self._cams, self._unread = obs, cams, True
         return obs
 
     # ---- public API --------------------------------------------------------------------------
@@ -239,18 +256,21 @@ class SimRobot:
         (see `publish_demand_s`; the first read after a quiet spell may be older)."""
         self._read_at = time.monotonic()
         with self._lock:
+            self._unread = False
             return self._obs
 
     def observe_latest(self, max_age_s: float) -> Observation:
         """The latest published observation if it is at most `max_age_s` of sim time old, else a
-        fresh `observe()` (which waits for a running step to finish). Unlike observe(), a
-        published observation does not reset the moved/rotated baseline of RobotState."""
+        fresh render (which waits for a running step to finish). Unlike observe(), it never
+        resets the moved/rotated baseline of RobotState: watching does not change what the
+        Executor's next observe() reports as its motion."""
         self._read_at = time.monotonic()
         with self._lock:
             obs, now = self._obs, self._t_sim
+            self._unread = False
         if obs is not None and now - obs.t_sim <= max_age_s:
             return obs
-        return self.observe()
+        return self.run_on_sim_thread(lambda sim: self._render(sim, mark=False))
 
     @property
     def published_frames(self) -> int:

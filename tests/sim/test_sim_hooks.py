@@ -135,30 +135,69 @@ def test_publishing_disabled() -> None:
         assert r.latest_observation() is None and r.published_frames == 0
 
 
+def _read_while(r: SimRobot, step: WaitStep) -> None:
+    """Execute `step` while another thread keeps reading the published slot."""
+    done = threading.Event()
+
+    def reader() -> None:
+        while not done.is_set():
+            r.latest_observation()
+            time.sleep(0.001)
+
+    th = threading.Thread(target=reader)
+    th.start()
+    try:
+        r.execute(step, CancelToken())
+    finally:
+        done.set()
+        th.join()
+
+
 def test_publishing_only_while_someone_reads() -> None:
-    with SimRobot(SCENE, publish_hz=5.0, publish_demand_s=0.5) as r:
+    # The demand window is wall time: wide enough that a slow machine's 1 s step stays inside it.
+    with SimRobot(SCENE, publish_hz=5.0, publish_demand_s=3.0) as r:
         r.execute(WaitStep(1.0), CancelToken())
         assert r.published_frames == 0  # nobody asked: no renders
+        _read_while(r, WaitStep(1.0))
+        assert r.published_frames == 6  # at +0.05, 0.25, 0.45, 0.65, 0.85 s, and the step's end
         r.latest_observation()
         r.execute(WaitStep(1.0), CancelToken())
-        assert r.published_frames == 5
-        time.sleep(0.6)
+        assert r.published_frames == 8  # one read pulls one frame (+0.05), then the step's end
+        time.sleep(3.2)
         r.execute(WaitStep(1.0), CancelToken())
-        assert r.published_frames == 5  # the reader went quiet
+        assert r.published_frames == 8  # the reader went quiet
     with SimRobot(SCENE, publish_hz=10.0, publish_demand_s=None) as r:
         r.execute(WaitStep(1.0), CancelToken())
-        assert r.published_frames == 10  # always
+        assert r.published_frames == 11  # always: ten during the step, one at its end
 
 
-def test_observe_latest_uses_the_published_frame_when_fresh_enough() -> None:
-    with SimRobot(SCENE, publish_hz=5.0) as r:
+def test_the_end_of_a_step_is_published_and_observe_latest_falls_back_when_stale() -> None:
+    with SimRobot(SCENE, publish_hz=5.0, publish_demand_s=3.0) as r:
         assert r.latest_observation() is None  # a reader: publishing starts
-        r.execute(WaitStep(0.3), CancelToken())  # renders at +0.05 and +0.25
+        r.execute(WaitStep(0.3), CancelToken())  # renders at +0.05, +0.25 and the end, +0.3
         published = r.latest_observation()
-        assert published is not None and r.sim_time() - published.t_sim == pytest.approx(0.05)
+        assert published is not None and published.t_sim == pytest.approx(r.sim_time())
         assert r.observe_latest(0.1) is published
-        fresh = r.observe_latest(0.01)
-        assert fresh is not published and fresh.t_sim == pytest.approx(r.sim_time())
+        with SimRobot(SCENE, publish_hz=0.0) as quiet:  # publishes nothing while moving
+            quiet.observe()
+            quiet.execute(WaitStep(0.3), CancelToken())
+            stale = quiet.latest_observation()
+            assert stale is not None and quiet.sim_time() - stale.t_sim == pytest.approx(0.3)
+            fresh = quiet.observe_latest(0.1)
+            assert fresh is not stale and fresh.t_sim == pytest.approx(quiet.sim_time())
+
+
+def test_observe_latest_keeps_the_motion_baseline_of_observe() -> None:
+    """Watching (observe_latest) must not change what the next observe() reports as moved."""
+    with SimRobot(SCENE, publish_hz=5.0) as r:
+        r.observe()
+        r.latest_observation()
+        r.execute(TranslateStep((0.0, 0.0, 40.0), 80.0), CancelToken())
+        watched = r.observe_latest(0.25)
+        assert watched.state.moved_mm[2] == pytest.approx(40.0, abs=3.0)
+        moved = r.observe().state.moved_mm
+        assert moved[2] == pytest.approx(40.0, abs=3.0), "the monitor's look reset the executor's baseline"
+        assert abs(r.observe().state.moved_mm[2]) < 1.0  # observe() itself does reset it
 
 
 def test_observe_latest_does_not_wait_for_the_running_step() -> None:
