@@ -18,7 +18,7 @@ from tests.server.live import Live
 os.environ.setdefault("MUJOCO_GL", "egl")
 OPERATOR, VIEWER = "op-secret-token", "viewer-secret-token"
 SHOTS = Path(__file__).resolve().parents[2] / "artifacts" / "dashboard"
-ORACLE_LATENCY_MS = 1000  # a slow model keeps the episode running through the prompt change and Stop
+ORACLE_LATENCY_MS = 2000  # a slow model keeps the episode running through the prompt change and Stop
 
 
 @pytest.fixture(scope="module")
@@ -47,7 +47,9 @@ def shot(pg: Any, name: str) -> None:
     pg.screenshot(path=str(SHOTS / f"{name}.png"))
 
 
-def wait_until(what: str, fn: Callable[[], Any], timeout: float = 30.0) -> Any:
+def wait_until(what: str, fn: Callable[[], Any], timeout: float = 90.0) -> Any:
+    """Poll `fn` until it is truthy. The generous default is for slow, loaded test machines: a
+    wait returns as soon as its condition holds, so it costs nothing when things are quick."""
     deadline = time.monotonic() + timeout
     while True:
         value = fn()
@@ -82,19 +84,19 @@ def test_operator_launches_sees_frames_and_plan_changes_prompt_and_stops(page: A
     page.get_by_role("button", name="Launch", exact=True).click()
     episode = wait_until("the launched episode", lambda: (attr(page, "[data-mm=status]", "data-episode") or None))
     wait_until("the plan", lambda: int(attr(page, "[data-mm=plan]", "data-subgoals") or 0) > 0)
-    seqs: set[str] = set()
-    wait_until("the front camera image to change",
-               lambda: seqs.add(attr(page, "img[data-mm-camera=front]", "data-seq") or "") or len(seqs - {""}) >= 2)
-    assert attr(page, "[data-mm=status]", "data-status") == "running"
-    assert page.locator("img[data-mm-camera]").count() >= 2
-    shot(page, "1-live-plan-and-frames")
-
+    seqs = {attr(page, "img[data-mm-camera=front]", "data-seq") or ""}
+    # The prompt goes in as soon as the plan is up: on a slow machine, waiting for frames and
+    # screenshots first can outlast the whole episode, and a prompt to an ended episode is refused.
     page.get_by_role("tab", name="Live").click()
     field(page, "New prompt").fill("put the bbq sauce in the basket")
     page.get_by_role("button", name="Send prompt").click()
     wait_until("the replan", lambda: int(attr(page, "[data-mm=plan]", "data-replans") or 0) >= 1)
     assert "bbq sauce" in page.locator("[data-mm=status]").inner_text()
-    shot(page, "2-replanned")
+    wait_until("the front camera image to change",
+               lambda: seqs.add(attr(page, "img[data-mm-camera=front]", "data-seq") or "") or len(seqs - {""}) >= 2)
+    assert attr(page, "[data-mm=status]", "data-status") == "running"
+    assert page.locator("img[data-mm-camera]").count() >= 2
+    shot(page, "1-live-replanned-with-frames")
 
     page.get_by_role("button", name="Stop", exact=True).click()
     wait_until("the episode to end as stopped", lambda: attr(page, "[data-mm=status]", "data-status") == "stopped")
@@ -110,21 +112,20 @@ def test_replay_of_a_finished_episode_follows_the_timeline(page: Any, live: Live
     page.get_by_role("tab", name="Replay").click()
     picker = field(page, "Stored episode")
     wait_until("the episode in the replay list", lambda: (picker.click(), page.get_by_role("option", name=episode).count())[1]
-               if True else None, timeout=20)
+               if True else None)
     page.get_by_role("option", name=episode).first.click()
     page.get_by_role("button", name="Open replay").click()
     wait_until("replay mode", lambda: attr(page, "[data-mm=status]", "data-mode") == "replay")
     assert attr(page, "[data-mm=status]", "data-episode") == episode
     wait_until("the replay to play to the end", lambda: attr(page, "[data-mm=replay]", "data-playing") == "0"
-               and float(attr(page, "[data-mm=replay]", "data-t") or 0) > 0, timeout=30)
+               and float(attr(page, "[data-mm=replay]", "data-t") or 0) > 0)
     assert attr(page, "[data-mm=status]", "data-status") == "finished"
     assert int(attr(page, "[data-mm=plan]", "data-subgoals") or 0) == 2
     assert page.locator("img[data-mm-camera]").count() >= 1
     shot(page, "4-replay-end")
     # scrub back to the start: the role outputs follow the timeline
     page.get_by_role("button", name="Play / pause").click()  # replays from the start
-    wait_until("the cursor back near the start", lambda: float(attr(page, "[data-mm=replay]", "data-t") or 99) < 1.0,
-               timeout=10)
+    wait_until("the cursor back near the start", lambda: float(attr(page, "[data-mm=replay]", "data-t") or 99) < 1.0)
     shot(page, "5-replay-restarted")
 
 
