@@ -11,6 +11,7 @@ from __future__ import annotations
 import argparse
 import sys
 import time
+from typing import Any
 
 from server.evaluation import ABLATION_CONFIGS, ablation_table
 
@@ -26,8 +27,15 @@ def main(argv: list[str] | None = None) -> None:
     args = p.parse_args(argv)
     configs = [c.strip() for c in args.configs.split(",") if c.strip()]
     t0 = time.time()
+
+    def progress(done: int, total: int, summary: dict[str, Any]) -> None:
+        outcome = "success" if summary["success"] else f"failure ({summary['failure']})"
+        print(f"[{done}/{total} {time.time() - t0:5.0f} s] {summary['config']:<13} seed {summary['seed']:>3} "
+              f"{summary['task']}: {outcome}", file=sys.stderr, flush=True)
+
     try:
-        table, _ = ablation_table(list(range(args.episodes)), configs, args.noise, args.latency_ms, args.workers)
+        table, _ = ablation_table(list(range(args.episodes)), configs, args.noise, args.latency_ms, args.workers,
+                                  progress=progress)
     except ValueError as err:
         sys.exit(str(err))
     print(f"ORACLE backend (privileged simulator state, not a VLM), noise {args.noise}, latency {args.latency_ms:g} ms, "

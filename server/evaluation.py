@@ -3,7 +3,8 @@
 from __future__ import annotations
 
 import multiprocessing
-from concurrent.futures import ProcessPoolExecutor
+from collections.abc import Callable
+from concurrent.futures import ProcessPoolExecutor, as_completed
 from typing import Any
 
 from harness.config import EpisodeConfig
@@ -36,7 +37,11 @@ def run_seeded(job: tuple[str, int, str, float, str]) -> dict[str, Any]:
 
 
 def ablation_table(seeds: list[int], configs: list[str], noise: str, latency_ms: float = 0.0,
-                   workers: int = 2, suite: str = "pick_place") -> tuple[dict[str, Aggregate], list[dict[str, Any]]]:
+                   workers: int = 2, suite: str = "pick_place",
+                   progress: Callable[[int, int, dict[str, Any]], None] | None = None,
+                   ) -> tuple[dict[str, Aggregate], list[dict[str, Any]]]:
+    """Run every (configuration, seed) pair in `workers` processes and aggregate per configuration.
+    `progress(done, total, summary)` is called as each episode finishes (in completion order)."""
     unknown = [c for c in configs if c not in ABLATION_CONFIGS]
     if unknown:
         raise ValueError(f"unknown configuration(s) {unknown}; valid: {list(ABLATION_CONFIGS)}")
@@ -44,5 +49,9 @@ def ablation_table(seeds: list[int], configs: list[str], noise: str, latency_ms:
     # spawn, not fork: forking a process that runs simulator, monitor and server threads can
     # copy a held lock into the child and deadlock it.
     with ProcessPoolExecutor(max_workers=workers, mp_context=multiprocessing.get_context("spawn")) as pool:
-        results = list(pool.map(run_seeded, jobs))
+        futures = [pool.submit(run_seeded, job) for job in jobs]
+        for done, fut in enumerate(as_completed(futures), start=1):
+            if progress is not None:
+                progress(done, len(jobs), fut.result())
+        results = [f.result() for f in futures]  # in submission order, whatever order they finished in
     return {c: aggregate(r for r in results if r["config"] == c) for c in configs}, results
