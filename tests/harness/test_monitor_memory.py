@@ -89,12 +89,21 @@ def test_late_monitor_answer_from_an_ended_attempt_is_discarded(env: TaskEnv) ->
     summary = env.run_episode(config, backend=env.oracle(), sinks=[events.append], monitor_period_s=0.05,
                               per_role={"motion_supervisor": slow, "scene_monitor": slow, "executor": slow_executor})
     assert summary["success"]
-    ends = [e for e in events if e.kind == "subgoal_end"]
-    first_end = ends[0].seq
+    starts = [(e.seq, (e.payload["index"], e.payload["attempt"])) for e in events if e.kind == "subgoal_start"]
+    proposals = [(e.seq, (e.payload["index"], e.payload["attempt"])) for e in events if e.kind == "proposal"]
     # Every monitor answer arriving after its attempt ended is logged as discarded...
     late = [e for e in events if e.kind == "alert" and e.payload["discarded"]]
     assert late, "with 600 ms monitor latency, some answers must arrive after their attempt ended"
-    assert all(e.payload["attempt"] == "0.1.0" for e in late if e.seq > first_end and e.seq < ends[1].seq)
+
+    def attempt_of(alert: Event) -> tuple[int, int]:
+        index, attempt, _replans = alert.payload["attempt"].split(".")
+        return int(index), int(attempt)
+
+    for alert in late:  # ...only once its attempt has proposed for the last time
+        assert not [s for s, key in proposals if key == attempt_of(alert) and s > alert.seq], alert
+    # and at least one arrived while a newer attempt was already running.
+    assert any(s < alert.seq and key != attempt_of(alert) and s > dict((k, v) for v, k in starts)[attempt_of(alert)]
+               for alert in late for s, key in starts)
     # ...and none becomes evidence: no verdict or executor call ever cites a discarded alert.
     kept = [e for e in events if e.kind == "alert" and not e.payload["discarded"] and e.payload["level"] != "none"]
     assert not kept
