@@ -174,15 +174,19 @@ class SimRobot:
         self._publish()
         due = self.publish_hz > 0.0 and float(sim.data.time) - self._last_render_t >= 1.0 / self.publish_hz - 1e-6
         # Pulled, not pushed: a new frame only once the last one has been read (at most publish_hz).
-        wanted = self.publish_demand_s is None or not self._unread and self._watched()
-        if self._executing and due and wanted:
-            self._render(sim, mark=False)
-            self._published += 1
+        pulled = self.publish_demand_s is None or not self._unread
+        if self._executing and due and pulled and self._watched():
+            self._publish_frame()
         if failure is not None:
             raise failure
 
     def _watched(self) -> bool:
-        return self.publish_demand_s is not None and time.monotonic() - self._read_at <= self.publish_demand_s
+        """Someone reads the published slot: always with no demand window, else a recent read."""
+        return self.publish_demand_s is None or time.monotonic() - self._read_at <= self.publish_demand_s
+
+    def _publish_frame(self) -> None:
+        self._render(self._sim, mark=False)
+        self._published += 1
 
     def _run_step(self, step: RobotStep, cancel: CancelToken) -> ActionOutcome:
         if self._idle_fault is not None:
@@ -200,11 +204,8 @@ class SimRobot:
     def _publish_step_end(self) -> None:
         """Publish the scene as the step left it (for readers, and only if there are any), so a
         Monitor checking after a motion step sees its end, not a frame from part-way through."""
-        sim = self._sim
-        wanted = self.publish_demand_s is None or self._watched()
-        if self.publish_hz > 0.0 and wanted and float(sim.data.time) > self._last_render_t + 1e-9:
-            self._render(sim, mark=False)
-            self._published += 1
+        if self.publish_hz > 0.0 and self._watched() and float(self._sim.data.time) > self._last_render_t + 1e-9:
+            self._publish_frame()
 
     def _fail_pending(self) -> None:
         while True:

@@ -102,7 +102,8 @@ def test_late_monitor_answer_from_an_ended_attempt_is_discarded(env: TaskEnv) ->
     for alert in late:  # ...only once its attempt has proposed for the last time
         assert not [s for s, key in proposals if key == attempt_of(alert) and s > alert.seq], alert
     # and at least one arrived while a newer attempt was already running.
-    assert any(s < alert.seq and key != attempt_of(alert) and s > dict((k, v) for v, k in starts)[attempt_of(alert)]
+    start_of = {key: seq for seq, key in starts}
+    assert any(start_of[attempt_of(alert)] < s < alert.seq and key != attempt_of(alert)
                for alert in late for s, key in starts)
     # ...and none becomes evidence: no verdict or executor call ever cites a discarded alert.
     kept = [e for e in events if e.kind == "alert" and not e.payload["discarded"] and e.payload["level"] != "none"]
