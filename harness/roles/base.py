@@ -6,7 +6,7 @@ import json
 from dataclasses import dataclass
 from functools import cache
 from importlib import resources
-from typing import Any, Generic, TypeVar
+from typing import Generic, TypeVar
 
 from pydantic import BaseModel
 
@@ -59,12 +59,15 @@ class RoleSpec(Generic[T]):
     prompt: str
     schema: type[T]
 
-    def request(self, text: str, images: list[ImagePart], context: dict[str, Any],
+    def request(self, text: str, images: list[ImagePart], inputs: BaseModel,
                 max_tokens: int = 1024) -> VLMRequest[T]:
+        role = getattr(inputs, "role", self.name)
+        if role != self.name:
+            raise ValueError(f"{type(inputs).__name__} is for role {role!r}, not {self.name!r}")
         return VLMRequest(
             role=self.name,
             messages=(system_message(self.prompt, self.schema), user_message(text, images)),
             schema=self.schema,
-            context=context,
+            inputs=inputs,
             max_tokens=max_tokens,
         )

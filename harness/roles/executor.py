@@ -6,6 +6,7 @@ from dataclasses import dataclass
 
 from harness.actions import Proposal
 from harness.roles.base import RoleSpec, observation_images
+from harness.roles.inputs import ExecutorInput
 from harness.roles.planner import Subgoal
 from harness.safety import SafetyEnvelope
 from harness.state import Observation
@@ -50,10 +51,10 @@ def executor_request(instruction: str, subgoal: Subgoal, obs: Observation, histo
         lines.append("Alerts and evidence: " + "; ".join(evidence[-4:]))
     lines.append(f"Recent cycles:\n{recent}")
     lines.append("What should the robot do next?")
-    context = {
-        "instruction": instruction,
-        "subgoal": subgoal.model_dump(),
-        "history": [r.line() for r in history[-history_len:]],
-        "last_error": history[-1].error if history else "",
-    }
-    return EXECUTOR.request("\n".join(lines), observation_images(obs), context)
+    inputs = ExecutorInput(
+        instruction=instruction,
+        subgoal=subgoal,
+        history=tuple(r.line() for r in history[-history_len:]),
+        last_error=history[-1].error if history else "",
+    )
+    return EXECUTOR.request("\n".join(lines), observation_images(obs), inputs)

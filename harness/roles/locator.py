@@ -5,6 +5,7 @@ from __future__ import annotations
 from pydantic import BaseModel, ConfigDict, Field, field_validator
 
 from harness.roles.base import RoleSpec, observation_images
+from harness.roles.inputs import LocatorInput
 from harness.state import Observation
 from harness.vlm.protocol import VLMRequest
 
@@ -36,5 +37,5 @@ LOCATOR = RoleSpec(name="locator", prompt="locator", schema=Detections)
 def locator_request(target: str, obs: Observation, cameras: tuple[str, ...]) -> VLMRequest[Detections]:
     sizes = ", ".join(f'"{n}" {obs.frames[n].camera.width}x{obs.frames[n].camera.height}' for n in cameras if n in obs.frames)
     text = f"Find: {target}\nImages: {sizes}\nGive one box per image in which you see it."
-    return LOCATOR.request(text, observation_images(obs, cameras), {"target": target, "cameras": list(cameras)},
+    return LOCATOR.request(text, observation_images(obs, cameras), LocatorInput(target=target, cameras=tuple(cameras)),
                            max_tokens=512)

@@ -5,6 +5,7 @@ from __future__ import annotations
 from pydantic import BaseModel, ConfigDict, Field
 
 from harness.roles.base import RoleSpec
+from harness.roles.inputs import MemoryInput
 from harness.vlm.protocol import VLMRequest
 
 
@@ -23,4 +24,4 @@ def memory_request(instruction: str, plan: list[str], last_note: str, log: list[
     lines = "\n".join(f"- {line}" for line in log) or "- (nothing new)"
     text = (f"Task: {instruction}\nPlan:\n{steps}\nYour last note: {last_note or '(none)'}\n"
             f"What happened since:\n{lines}\nWrite the new note.")
-    return MEMORY.request(text, [], {"instruction": instruction, "log": log, "last_note": last_note}, max_tokens=512)
+    return MEMORY.request(text, [], MemoryInput(instruction=instruction, log=tuple(log), last_note=last_note), max_tokens=512)

@@ -7,6 +7,7 @@ from typing import Literal
 from pydantic import BaseModel, ConfigDict
 
 from harness.roles.base import RoleSpec, observation_images
+from harness.roles.inputs import MonitorInput
 from harness.roles.planner import Subgoal
 from harness.state import Observation
 from harness.vlm.protocol import VLMRequest
@@ -40,6 +41,6 @@ def monitor_request(spec: RoleSpec[MonitorReport], instruction: str, subgoal: Su
         f"Recent motions:\n{log}\n"
         "Report."
     )
-    context = {"instruction": instruction, "subgoal": subgoal.model_dump(), "running": running,
-               "recent": recent[-6:], "motions": len(recent)}
-    return spec.request(text, observation_images(obs), context, max_tokens=256)
+    inputs = MonitorInput(role=spec.name, instruction=instruction, subgoal=subgoal, running=running,  # type: ignore[arg-type]
+                          recent=tuple(recent[-6:]), motions=len(recent))
+    return spec.request(text, observation_images(obs), inputs, max_tokens=256)

@@ -5,19 +5,12 @@ from __future__ import annotations
 from pydantic import BaseModel, ConfigDict, Field
 
 from harness.roles.base import RoleSpec, observation_images
+from harness.roles.inputs import PlannerInput
+from harness.roles.subgoal import Subgoal
 from harness.state import Observation
 from harness.vlm.protocol import VLMRequest
 
-
-class Subgoal(BaseModel):
-    """One intended state change with its target and an observable success criterion."""
-
-    model_config = ConfigDict(extra="ignore")
-
-    description: str = Field(min_length=1)
-    target: str = ""
-    success_criterion: str = Field(min_length=1)
-    expects_holding: bool | None = None
+__all__ = ["PLANNER", "Plan", "Subgoal", "planner_request"]
 
 
 class Plan(BaseModel):
@@ -36,5 +29,4 @@ def planner_request(instruction: str, obs: Observation) -> VLMRequest[Plan]:
         f"Robot: {obs.state.summary()}\n"
         "Write the plan."
     )
-    return PLANNER.request(text, observation_images(obs, prefix="scene "),
-                           {"instruction": instruction})
+    return PLANNER.request(text, observation_images(obs, prefix="scene "), PlannerInput(instruction=instruction))

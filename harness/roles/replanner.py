@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from harness.roles.base import RoleSpec, observation_images
+from harness.roles.inputs import ReplannerInput
 from harness.roles.planner import Plan, Subgoal
 from harness.state import Observation
 from harness.vlm.protocol import VLMRequest
@@ -26,6 +27,6 @@ def replanner_request(instruction: str, finished: list[Subgoal], remaining: list
         f"Recent evidence:\n" + ("\n".join(f"- {e}" for e in evidence[-8:]) or "- (none)") + "\n"
         "Write the remaining steps."
     )
-    context = {"instruction": instruction, "reason": reason, "finished": [s.model_dump() for s in finished],
-               "remaining": [s.model_dump() for s in remaining], "previous_instruction": previous_instruction}
-    return REPLANNER.request(text, observation_images(obs, prefix="scene "), context)
+    inputs = ReplannerInput(instruction=instruction, reason=reason, finished=tuple(finished),
+                            remaining=tuple(remaining), previous_instruction=previous_instruction)
+    return REPLANNER.request(text, observation_images(obs, prefix="scene "), inputs)

@@ -5,6 +5,7 @@ from __future__ import annotations
 from pydantic import BaseModel, ConfigDict, Field
 
 from harness.roles.base import RoleSpec, observation_images
+from harness.roles.inputs import VerifierInput
 from harness.roles.planner import Subgoal
 from harness.state import Observation
 from harness.vlm.protocol import VLMRequest
@@ -37,5 +38,4 @@ def verifier_request(instruction: str, subgoal: Subgoal | None, before: Observat
         "Did the step happen?"
     )
     images = observation_images(before, prefix="before ") + observation_images(now, prefix="now ")
-    context = {"instruction": instruction, "subgoal": subgoal.model_dump() if subgoal else None, "task_level": subgoal is None}
-    return VERIFIER.request(text, images, context)
+    return VERIFIER.request(text, images, VerifierInput(instruction=instruction, subgoal=subgoal))

@@ -2,8 +2,8 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
-from typing import Any, Generic, Literal, Protocol, TypeVar, runtime_checkable
+from dataclasses import dataclass
+from typing import Generic, Literal, Protocol, TypeVar, runtime_checkable
 
 import numpy as np
 from numpy.typing import NDArray
@@ -45,15 +45,16 @@ class VLMRequest(Generic[T]):
     """One role call.
 
     `role` names the harness role ("planner", "executor", "verifier", ...). `schema` is the
-    pydantic model the answer must validate against. `context` is the structured input the
-    role builder rendered into `messages`; real models read only the messages, the oracle may
-    read the context (plus privileged simulator state) instead of parsing prose.
+    pydantic model the answer must validate against. `inputs` is the structured input the
+    role builder rendered into `messages` (one model per role, `harness.roles.inputs`); real
+    models read only the messages, the oracle and scripted test backends may read the inputs
+    (plus, for the oracle, privileged simulator state) instead of parsing prose.
     """
 
     role: str
     messages: tuple[Message, ...]
     schema: type[T]
-    context: dict[str, Any] = field(default_factory=dict)
+    inputs: BaseModel | None = None
     max_tokens: int = 1024
     temperature: float = 0.0
 

@@ -13,11 +13,12 @@ import threading
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, TypeVar
 
-from pydantic import ValidationError
+from pydantic import BaseModel, ValidationError
 
 from harness.errors import VLMError
+from harness.roles.inputs import ExecutorInput, LocatorInput, MemoryInput, MonitorInput, VerifierInput
 from harness.vlm.jsonparse import JSONExtractionError, extract_json_object
 from harness.vlm.protocol import T, VLMRequest, VLMResult
 from sim.oracle import roles
@@ -26,6 +27,7 @@ from sim.oracle.policy import pick, place
 from sim.oracle.view import OracleScene
 from sim.tasks.predicates import Relation
 
+InputT = TypeVar("InputT", bound=BaseModel)
 ORACLE_MODEL = "oracle (privileged simulator state)"
 MAX_REASKS = 2
 
@@ -99,11 +101,11 @@ class OracleVLM:
 
     def _execute(self, request: VLMRequest[Any]) -> dict[str, Any]:
         g, scene = self._goal(), self._scene()
-        if not request.context.get("history"):
+        inputs = _inputs(request, ExecutorInput)
+        if inputs.first_cycle:
             with self._lock:
                 self._approach = None  # first cycle of an attempt: the approach is chosen afresh
-        sub = request.context.get("subgoal") or {}
-        expects = sub.get("expects_holding")
+        expects = inputs.subgoal.expects_holding
         if expects is True:
             answer = pick(scene, self._approach_target(scene, g))
         elif expects is False or scene.holding == g.target:
@@ -143,12 +145,12 @@ class OracleVLM:
         with self._lock:
             self._approach = None  # an attempt ended: the next approach is chosen afresh
         g, scene = self._goal(), self._scene()
-        sub = request.context.get("subgoal")
+        sub = _inputs(request, VerifierInput).subgoal
         check = scene.placement(g.target, g.receiver, g.relation)
         human = g.target.replace("_", " ")
-        if request.context.get("task_level") or not sub or sub.get("expects_holding") is None:
+        if sub is None or sub.expects_holding is None:
             return {"success": check.success, "reason": f"the {human} is {check.explain()}", "confidence": 1.0}
-        if sub.get("expects_holding"):
+        if sub.expects_holding:
             held = scene.holding == g.target
             ok = held and scene.obj(g.target).pos_mm[2] > 20.0
             reason = "held and lifted" if ok else ("held but not lifted" if held else "not held")
@@ -156,20 +158,28 @@ class OracleVLM:
         return {"success": check.success, "reason": f"the {human} is {check.explain()}", "confidence": 1.0}
 
     def _motion(self, request: VLMRequest[Any]) -> dict[str, Any]:
-        return roles.motion_supervisor(self._scene(), self._goal().target, request.context.get("subgoal"),
-                                       str(request.context.get("running", "")))
+        inputs = _inputs(request, MonitorInput)
+        return roles.motion_supervisor(self._scene(), self._goal().target, inputs.subgoal, inputs.running)
 
     def _scene_check(self, request: VLMRequest[Any]) -> dict[str, Any]:
         g = self._goal()
-        return self._watch.check(self._scene(), (g.target, g.receiver), int(request.context.get("motions", 0)),
-                                 list(request.context.get("recent", [])))
+        inputs = _inputs(request, MonitorInput)
+        return self._watch.check(self._scene(), (g.target, g.receiver), inputs.motions, list(inputs.recent))
 
     def _memory(self, request: VLMRequest[Any]) -> dict[str, Any]:
         g = self._goal()
-        return roles.memory(self._scene(), g.target, g.receiver, g.relation, list(request.context.get("log", [])))
+        return roles.memory(self._scene(), g.target, g.receiver, g.relation, list(_inputs(request, MemoryInput).log))
 
     def _locate(self, request: VLMRequest[Any]) -> dict[str, Any]:
         if self._segment is None:
             return {"detections": []}
-        target = str(request.context.get("target", "")).strip().replace(" ", "_")
-        return roles.locate_boxes(self._segment, target, list(request.context.get("cameras", [])))
+        inputs = _inputs(request, LocatorInput)
+        return roles.locate_boxes(self._segment, inputs.target.strip().replace(" ", "_"), list(inputs.cameras))
+
+
+def _inputs(request: VLMRequest[Any], kind: type[InputT]) -> InputT:
+    """The request's structured inputs, which the oracle needs for a role it answers."""
+    if not isinstance(request.inputs, kind):
+        raise VLMError(f"the oracle needs {kind.__name__} inputs for role {request.role!r}, "
+                       f"got {type(request.inputs).__name__}")
+    return request.inputs

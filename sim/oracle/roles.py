@@ -9,6 +9,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from harness.roles.subgoal import Subgoal
 from sim.oracle.view import OracleScene
 from sim.tasks.predicates import Relation
 
@@ -27,12 +28,12 @@ def plan(target: str, receiver: str, relation: Relation, scene: OracleScene | No
     return {"rationale": f"oracle plan from the task definition: the {obj} goes {relation} the {rec}", "subgoals": steps}
 
 
-def motion_supervisor(scene: OracleScene, target: str, subgoal: dict[str, Any] | None, running: str = "") -> dict[str, Any]:
+def motion_supervisor(scene: OracleScene, target: str, subgoal: Subgoal | None, running: str = "") -> dict[str, Any]:
     """STOP when the gripper holds, or is descending or closing onto, something other than the target."""
     if scene.holding is not None and scene.holding != target:
         return {"level": "stop", "category": "wrong_target",
                 "message": f"the gripper is holding the {scene.holding.replace('_', ' ')}, not the {target.replace('_', ' ')}"}
-    if scene.holding is None and subgoal and subgoal.get("expects_holding") is False:
+    if scene.holding is None and subgoal is not None and subgoal.expects_holding is False:
         t = scene.obj(target)
         if t.pos_mm[2] > 20.0 and not t.touching_gripper:
             return {"level": "stop", "category": "dropped_object", "message": f"the {target.replace('_', ' ')} fell"}

@@ -120,7 +120,7 @@ def test_episode_sends_a_refused_command_back_as_a_correction(robot: SimRobot) -
 
     def spy(request):  # type: ignore[no-untyped-def]
         if request.role == "executor":
-            seen.append(request.context["last_error"])
+            seen.append(request.inputs.last_error)
         return original(request)
 
     backend.call = spy  # type: ignore[method-assign]
