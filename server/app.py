@@ -12,9 +12,11 @@ from fastapi.responses import JSONResponse
 from starlette.concurrency import run_in_threadpool
 
 from server.bus import EventBus
+from server.dashboard import start_for as start_dashboard
 from server.errors import Conflict, NotFound
+from server.http import errors as http_errors
 from server.limits import BodyLimit
-from server.routes import catalog, dashboard, episodes, jobs, ws
+from server.routes import catalog, dashboard, episodes, jobs, outcome, ws
 from server.runner import JobRunner
 from server.service import BadField, Service
 from server.settings import Settings
@@ -45,7 +47,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         runner = JobRunner(store, bus.publish_threadsafe, settings.max_concurrency, settings.frame_min_interval_s,
                            str(settings.data_dir.resolve()))
         app.state.service = Service(settings, store, bus, runner, revision)
-        app.state.dashboard = (await run_in_threadpool(dashboard.start_for, app.state.service, asyncio.get_running_loop())
+        app.state.dashboard = (await run_in_threadpool(start_dashboard, app.state.service, asyncio.get_running_loop())
                                if settings.dashboard else None)
         runner.start()
         runner.wake()
@@ -59,7 +61,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
 
     app = FastAPI(title="MotorMind", version="0.1.0", description=DESCRIPTION, lifespan=lifespan)
     app.state.settings = settings
-    for router in (jobs.router, episodes.router, catalog.router, ws.router, dashboard.router):
+    for router in (jobs.router, episodes.router, catalog.router, ws.router, outcome.router, dashboard.router):
         app.include_router(router)
 
     @app.exception_handler(NotFound)
@@ -75,5 +77,6 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         return JSONResponse({"detail": [{"loc": list(err.loc), "msg": str(err), "type": "value_error"}]},
                             status_code=422)
 
+    http_errors.install(app)
     app.add_middleware(BodyLimit, max_bytes=settings.max_body_bytes)
     return app

@@ -7,13 +7,14 @@ import json
 from dataclasses import dataclass
 from typing import Any
 
+from harness.status import TERMINAL_STATUSES
 from server import catalog
 from server.bus import EventBus
 from server.errors import Conflict, NotFound
 from server.runner import JobRunner
 from server.schemas import EpisodeOut, JobCreate, JobOut, Progress
 from server.settings import Settings
-from server.store import EpisodeRow, JobRow, Store
+from server.store import TERMINAL_EPISODE, EpisodeRow, JobRow, Store
 
 METRIC_KEYS = ("cycles", "vlm_calls", "wall_time_s", "sim_time_s", "replans", "subgoals_done", "subgoals_total",
                "backend", "oracle", "predicate")
@@ -64,7 +65,7 @@ class Service:
         spec = row.spec
         by_status = {k: v for k, v in counts.items() if k != "success"}
         total = sum(by_status.values())
-        done = sum(by_status.get(k, 0) for k in ("finished", "stopped", "failed", "interrupted"))
+        done = sum(by_status.get(k, 0) for k in TERMINAL_STATUSES)
         successes = counts.get("success", 0)
         progress = Progress(total=total, done=done, successes=successes,
                             success_rate=round(successes / done, 4) if done else None, **by_status)
@@ -106,6 +107,14 @@ class Service:
                           metrics={k: summary[k] for k in METRIC_KEYS if k in summary}, events=row.last_seq + 1,
                           created_at=row.created_at, started_at=row.started_at, ended_at=row.ended_at,
                           worker_pid=row.worker_pid if row.status == "running" else None)
+
+    def set_outcome(self, episode_id: str, success: bool) -> None:
+        """Record an operator's judgement of an ended episode (a real robot has no success predicate)."""
+        status = self.store.set_outcome(episode_id, success)
+        if status is None:
+            raise NotFound(f"no episode {episode_id!r}")
+        if status not in TERMINAL_EPISODE:
+            raise Conflict(f"episode {episode_id} is {status}; mark the outcome once it has ended")
 
     def command(self, episode_id: str, kind: str, arg: str = "") -> dict[str, Any]:
         row = self.episode_row(episode_id)

@@ -11,9 +11,10 @@ from sqlalchemy import Engine, func, insert, select, update
 from sqlalchemy.exc import IntegrityError
 from sqlalchemy.orm import Session, sessionmaker
 
+from harness.status import TERMINAL_STATUSES
 from server.store.models import EpisodeRow, EventRow, FrameRow, JobRow
 
-TERMINAL_EPISODE = ("finished", "stopped", "failed", "interrupted")
+TERMINAL_EPISODE = TERMINAL_STATUSES
 ACTIVE_JOB = ("queued", "running")
 
 
@@ -129,6 +130,25 @@ class Store:
             if status:
                 q = q.where(EpisodeRow.status == status)
             return list(s.scalars(q.limit(limit).offset(offset)))
+
+    def latest_episodes(self, limit: int) -> list[EpisodeRow]:
+        """The most recently created episodes, newest first."""
+        with self.session() as s:
+            q = select(EpisodeRow).order_by(EpisodeRow.created_at.desc(), EpisodeRow.job_id.desc(),
+                                            EpisodeRow.idx.desc())
+            return list(s.scalars(q.limit(limit)))
+
+    def set_outcome(self, episode_id: str, success: bool) -> str | None:
+        """Record an operator's success judgement of an ended episode, in one transaction. Returns the
+        episode's status (None: no such episode); the outcome is written only when it is terminal."""
+        with self.session() as s, s.begin():
+            row = s.get(EpisodeRow, episode_id)
+            if row is None:
+                return None
+            if row.status in TERMINAL_EPISODE:
+                row.success = success
+                row.summary = {**(row.summary or {}), "outcome_source": "operator"}
+            return row.status
 
     def next_queued(self, limit: int) -> list[EpisodeRow]:
         """Queued episodes of active jobs, oldest job first, in batch order."""

@@ -1,0 +1,140 @@
+"""`ServiceControl`: the `web.control.Control` the dashboard is handed, implemented over the
+`Service` (store reads, job submission, operator commands, live subscriptions)."""
+
+from __future__ import annotations
+
+import asyncio
+import base64
+import contextlib
+import json
+import logging
+from collections.abc import Callable
+from typing import Any
+
+from pydantic import ValidationError
+from starlette.concurrency import run_in_threadpool
+
+from server import catalog, wire
+from server.errors import Conflict, NotFound
+from server.schemas import JobCreate
+from server.service import BadField, Service
+
+log = logging.getLogger("motormind.dashboard")
+
+
+class ServiceControl:
+    """`web.control.Control` over the service: store reads, job submission, operator commands and
+    a live subscription (stored events, then the event bus) delivered from the app's event loop."""
+
+    def __init__(self, svc: Service, loop: asyncio.AbstractEventLoop) -> None:
+        self.svc, self.loop = svc, loop
+
+    def _error(self, err: Exception) -> Exception:
+        from web.control import ControlError
+
+        if isinstance(err, ValidationError):
+            return ControlError("; ".join(f"{'.'.join(map(str, e['loc']))}: {e['msg']}" for e in err.errors()))
+        return ControlError(str(err))
+
+    def tasks(self) -> list[dict[str, Any]]:
+        return catalog.tasks(None)
+
+    def backends(self) -> list[str]:
+        return [str(b["name"]) for b in catalog.backends()]
+
+    def episodes(self, limit: int = 50) -> list[dict[str, Any]]:
+        return [self.svc.episode_out(r).model_dump(mode="json") for r in self.svc.store.latest_episodes(limit)]
+
+    def episode(self, episode_id: str) -> dict[str, Any] | None:
+        row = self.svc.store.get_episode(episode_id)
+        return None if row is None else self.svc.episode_out(row).model_dump(mode="json")
+
+    def events(self, episode_id: str, since: int = 0, limit: int = 1000) -> list[dict[str, Any]]:
+        return [_event(r) for r in self.svc.store.events(episode_id, since, limit)]
+
+    def frame(self, episode_id: str, seq: int, camera: str) -> bytes | None:
+        row = self.svc.store.frame(episode_id, seq, camera)
+        return None if row is None else bytes(row.jpeg)
+
+    def launch(self, task: str, seed: int, backend: dict[str, Any], clock: str, ablations: list[str]) -> str:
+        try:
+            body = JobCreate.model_validate({"tasks": [task], "seeds": [seed], "backend": backend, "clock": clock,
+                                             "ablations": ablations})
+            job, _ = self.svc.submit(body, None)
+        except (ValidationError, BadField, Conflict) as err:
+            raise self._error(err) from None
+        return job.episode_ids[0]
+
+    def _command(self, episode_id: str, kind: str, arg: str) -> str:
+        try:
+            out = self.svc.command(episode_id, kind, arg)
+        except (NotFound, Conflict) as err:
+            raise self._error(err) from None
+        if not out["delivered"]:
+            raise self._error(RuntimeError(out.get("error") or "not delivered"))
+        return f"delivered to {episode_id} in {out['latency_ms']} ms"
+
+    def stop(self, episode_id: str) -> str:
+        return self._command(episode_id, "stop", "operator stop (dashboard)")
+
+    def estop(self, episode_id: str) -> str:
+        return self._command(episode_id, "estop", "")
+
+    def prompt(self, episode_id: str, text: str) -> str:
+        return self._command(episode_id, "prompt", text.strip()[:2000])
+
+    def mark_outcome(self, episode_id: str, success: bool) -> str:
+        try:
+            self.svc.set_outcome(episode_id, success)
+        except (NotFound, Conflict) as err:
+            raise self._error(err) from None
+        return f"episode {episode_id} marked {'success' if success else 'failure'}"
+
+    def subscribe(self, episode_id: str, since: int, on_message: Callable[[dict[str, Any]], None]) -> Callable[[], None]:
+        future = asyncio.run_coroutine_threadsafe(self._follow(episode_id, since, on_message), self.loop)
+
+        def unsubscribe() -> None:
+            with contextlib.suppress(RuntimeError):
+                self.loop.call_soon_threadsafe(future.cancel)
+        return unsubscribe
+
+    async def _follow(self, episode_id: str, since: int, deliver: Callable[[dict[str, Any]], None]) -> None:
+        sub = self.svc.bus.subscribe(episode_id)  # before reading the store: nothing falls between
+        try:
+            next_seq = since
+            while True:
+                rows = await run_in_threadpool(self.svc.store.events, episode_id, next_seq, 1000)
+                for r in rows:
+                    deliver({"type": "event", "event": _event(r)})
+                    next_seq = r.seq + 1
+                if len(rows) < 1000:
+                    break
+            row = await run_in_threadpool(self.svc.store.get_episode, episode_id)
+            if row is None or row.status in wire.TERMINAL:
+                if row is not None:
+                    deliver({"type": "status", "status": row.status, "success": row.success, "failure": row.failure,
+                             "failure_detail": row.failure_detail})
+                return
+            while True:
+                for msg in await sub.take():
+                    if msg["type"] == "event" and msg["seq"] < next_seq:
+                        continue
+                    body = json.loads(msg["text"])
+                    if msg["type"] == "event":
+                        next_seq = msg["seq"] + 1
+                    elif msg["type"] == "frame":
+                        body["jpeg"] = base64.b64decode(body.pop("jpeg_b64"))
+                    deliver(body)
+                    if msg["type"] == "status" and msg["status"] in wire.TERMINAL:
+                        return
+        except asyncio.CancelledError:
+            pass
+        except Exception:
+            log.exception("dashboard subscription to %s failed", episode_id)
+        finally:
+            self.svc.bus.unsubscribe(sub)
+
+
+def _event(r: Any) -> dict[str, Any]:
+    return {"episode_id": r.episode_id, "seq": r.seq, "t_wall": r.t_wall, "t_sim": r.t_sim, "kind": r.kind,
+            "payload": r.payload}

@@ -1,0 +1,87 @@
+"""The reverse proxy to viser (which listens on 127.0.0.1 only): HTTP pages streamed through, and
+the page's WebSocket bridged both ways with viser's subprotocol kept. The proxy tells viser the
+client's role in headers it signs with a secret shared in-process. Authorisation is the caller's
+job (`server/routes/dashboard.py`)."""
+
+from __future__ import annotations
+
+import asyncio
+import contextlib
+from collections.abc import AsyncIterator
+
+import httpx
+import websockets
+import websockets.asyncio.client
+from fastapi import WebSocket, WebSocketDisconnect
+from fastapi.responses import StreamingResponse
+from starlette.background import BackgroundTask
+
+PASSED_HEADERS = ("content-type", "content-encoding", "content-length")
+
+
+async def forward_page(port: int, path: str, accept_encoding: str) -> StreamingResponse:
+    """GET `path` from viser on `port` and stream it back (never cached)."""
+    client = httpx.AsyncClient(timeout=30)
+    upstream = await client.send(client.build_request(
+        "GET", f"http://127.0.0.1:{port}/{path}", headers={"Accept-Encoding": accept_encoding}), stream=True)
+
+    async def body() -> AsyncIterator[bytes]:
+        async for chunk in upstream.aiter_raw():
+            yield chunk
+
+    async def close() -> None:
+        await upstream.aclose()
+        await client.aclose()
+
+    headers = {k: v for k, v in upstream.headers.items() if k.lower() in PASSED_HEADERS}
+    headers["Cache-Control"] = "no-store"
+    return StreamingResponse(body(), upstream.status_code, headers, background=BackgroundTask(close))
+
+
+async def bridge_socket(ws: WebSocket, port: int, role: str, secret: str) -> None:
+    """Connect to viser's WebSocket as `role`, accept `ws` with the subprotocol viser chose, and
+    pass messages both ways until either side closes; the close code is passed on."""
+    from web.dashboard import ROLE_HEADER, SECRET_HEADER
+
+    offered = [p for p in ws.scope.get("subprotocols", []) if p.startswith("viser-v")]
+    try:
+        upstream = await websockets.asyncio.client.connect(
+            f"ws://127.0.0.1:{port}/", subprotocols=offered or None,  # type: ignore[arg-type]
+            additional_headers={ROLE_HEADER: role, SECRET_HEADER: secret}, max_size=None, compression=None,
+            open_timeout=10)
+    except Exception as err:
+        await ws.accept()
+        await ws.close(1011, f"dashboard unreachable: {type(err).__name__}")
+        return
+    await ws.accept(subprotocol=upstream.subprotocol)
+
+    async def to_viser() -> None:
+        with contextlib.suppress(WebSocketDisconnect, websockets.ConnectionClosed):
+            while True:
+                msg = await ws.receive()
+                if msg["type"] == "websocket.disconnect":
+                    return
+                data = msg.get("bytes")
+                await upstream.send(data if data is not None else msg.get("text") or "")
+
+    async def to_browser() -> None:
+        with contextlib.suppress(websockets.ConnectionClosed):
+            async for data in upstream:
+                if isinstance(data, bytes):
+                    await ws.send_bytes(data)
+                else:
+                    await ws.send_text(data)
+
+    tasks = [asyncio.create_task(to_viser()), asyncio.create_task(to_browser())]
+    try:
+        await asyncio.wait(tasks, return_when=asyncio.FIRST_COMPLETED)
+    finally:
+        for task in tasks:
+            task.cancel()
+        for task in tasks:
+            with contextlib.suppress(asyncio.CancelledError, Exception):
+                await task
+        code, reason = upstream.close_code or 1000, upstream.close_reason or ""
+        await upstream.close()
+        with contextlib.suppress(Exception):
+            await ws.close(code if code not in (1005, 1006) else 1000, reason[:120])
