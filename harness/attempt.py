@@ -14,12 +14,12 @@ from harness.events import EventLog
 from harness.grounding import locate
 from harness.monitor import AttemptMonitor
 from harness.operator import OperatorChannel
-from harness.result import EpisodeStatus
 from harness.robot import ActionOutcome, CancelToken
 from harness.roles.executor import CycleRecord, executor_request
 from harness.roles.locator import Detections, locator_request
 from harness.roles.planner import Subgoal
 from harness.state import Observation
+from harness.status import EndStatus, FailureReason
 from harness.vlm.protocol import T, VLMRequest
 
 AttemptEndReason = str  # "done" | "cycle_budget" | "corrections" | "monitor_stop" | "prompt_change"
@@ -167,4 +167,4 @@ class EpisodeLike(Protocol):
     def memory_note(self) -> str: ...
     def check_budgets(self) -> None: ...
     def check_operator(self) -> None: ...
-    def fail(self, status: EpisodeStatus, failure: str, detail: str) -> NoReturn: ...
+    def fail(self, status: EndStatus, failure: FailureReason, detail: str) -> NoReturn: ...

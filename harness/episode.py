@@ -23,12 +23,13 @@ from harness.events import EventLog, EventSink
 from harness.memory_writer import MemoryWriter
 from harness.monitor import AttemptMonitor
 from harness.operator import OperatorChannel
-from harness.result import EpisodeResult, EpisodeStatus
+from harness.result import EpisodeResult
 from harness.robot import LiveView, Robot
 from harness.roles.planner import Subgoal, planner_request
 from harness.roles.replanner import replanner_request
 from harness.roles.verifier import verifier_request
 from harness.state import Observation
+from harness.status import EndStatus, FailureReason
 from harness.verification import measured_verdict
 from harness.vlm.protocol import VLM, T, VLMRequest
 
@@ -43,7 +44,7 @@ ProgressFn = Callable[[str], None]
 class EpisodeEnd(Exception):
     """Raised inside the loop to end the episode with a status and a named reason."""
 
-    def __init__(self, status: EpisodeStatus, failure: str | None, detail: str = "") -> None:
+    def __init__(self, status: EndStatus, failure: FailureReason | None, detail: str = "") -> None:
         super().__init__(detail or failure or status)
         self.status, self.failure, self.detail = status, failure, detail
 
@@ -98,8 +99,8 @@ class Episode:
         self.log.emit("episode_start", instruction=self.instruction, backend=self.backend.name,
                       oracle=self.backend.is_oracle, config=self.config.model_dump(mode="json"), robot=self.robot.name)
         self._describe_scene()
-        status: EpisodeStatus = "finished"
-        failure: str | None = None
+        status: EndStatus = "finished"
+        failure: FailureReason | None = None
         detail = ""
         agent_done = False
         try:
@@ -166,7 +167,7 @@ class Episode:
         self.progress(f"plan: {' -> '.join(s.description for s in plan)}")
         return list(plan)
 
-    def _maybe_replan(self, failure: str, reason: str) -> NoReturn:
+    def _maybe_replan(self, failure: FailureReason, reason: str) -> NoReturn:
         if self.config.ablated("no-replan") or self.config.ablated("no-planner"):
             raise EpisodeEnd("finished", failure, reason)
         raise _Replan(reason)
@@ -304,7 +305,7 @@ class Episode:
         if elapsed > self.config.budgets.wall_clock_s:
             raise EpisodeEnd("finished", "wall_clock_budget", f"{elapsed:.0f} s > {self.config.budgets.wall_clock_s:.0f} s")
 
-    def fail(self, status: EpisodeStatus, failure: str, detail: str) -> NoReturn:
+    def fail(self, status: EndStatus, failure: FailureReason, detail: str) -> NoReturn:
         raise EpisodeEnd(status, failure, detail)
 
 

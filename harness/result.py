@@ -1,26 +1,12 @@
-"""The typed result of an episode and its failure reasons."""
+"""The typed result of an episode (its vocabulary of statuses and failures is `harness.status`)."""
 
 from __future__ import annotations
 
-from typing import Literal
-
 from pydantic import BaseModel
 
-EpisodeStatus = Literal["finished", "stopped", "failed"]
+from harness.status import FAILURE_REASONS, EndStatus, FailureReason
 
-FAILURE_REASONS: dict[str, str] = {
-    "attempts_exhausted": "a subgoal failed on every allowed attempt",
-    "replans_exhausted": "the replanning budget ran out",
-    "wall_clock_budget": "the episode's wall-clock budget ran out",
-    "cycle_budget": "an attempt used all its executor cycles without finishing",
-    "vlm_error": "a model call failed for good",
-    "robot_fault": "the robot reported a fault",
-    "operator_stop": "an operator stopped the episode",
-    "emergency_stop": "an operator pressed the emergency stop",
-    "task_check_failed": "the plan finished but the task-level check said the task is not done",
-    "predicate_failed": "the agent finished but the task's success predicate is false",
-}
-
+__all__ = ["FAILURE_REASONS", "EndStatus", "EpisodeResult", "FailureReason"]
 
 class EpisodeResult(BaseModel):
     """What the harness reports when an episode ends. `agent_done` is the agent's own view;
@@ -28,9 +14,9 @@ class EpisodeResult(BaseModel):
 
     episode_id: str
     instruction: str
-    status: EpisodeStatus
+    status: EndStatus
     agent_done: bool
-    failure: str | None
+    failure: FailureReason | None
     failure_detail: str = ""
     cycles: int
     vlm_calls: int

@@ -17,7 +17,9 @@ import base64
 import json
 from typing import Any
 
-TERMINAL = ("finished", "stopped", "failed", "interrupted")
+from harness.status import TERMINAL_STATUSES
+
+TERMINAL = TERMINAL_STATUSES
 
 
 def event_message(event: dict[str, Any]) -> dict[str, Any]:

@@ -10,13 +10,15 @@ from collections import deque
 from dataclasses import dataclass, field
 from typing import Any
 
+from harness.status import TERMINAL_STATUSES
+
 MOVE_VECTORS = {
     "forward": (1.0, 0.0, 0.0), "backward": (-1.0, 0.0, 0.0), "left": (0.0, 1.0, 0.0),
     "right": (0.0, -1.0, 0.0), "up": (0.0, 0.0, 1.0), "down": (0.0, 0.0, -1.0),
     "+x": (1.0, 0.0, 0.0), "-x": (-1.0, 0.0, 0.0), "+y": (0.0, 1.0, 0.0), "-y": (0.0, -1.0, 0.0),
     "+z": (0.0, 0.0, 1.0), "-z": (0.0, 0.0, -1.0),
 }
-TERMINAL = ("finished", "stopped", "failed", "interrupted")
+TERMINAL = TERMINAL_STATUSES
 LOG_LEN = 30
 
 
