@@ -2,18 +2,18 @@
 
 from __future__ import annotations
 
+import json
 from typing import Any, Literal
 
-from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
+from pydantic import BaseModel, ConfigDict, Field, StrictInt, field_validator, model_validator
 
 from harness.config import ABLATIONS, Budgets
 from harness.events import Event
+from harness.status import EpisodeStatus
 from server.backend_spec import BackendSpec
 
 JobStatus = Literal["queued", "running", "finished", "cancelled", "interrupted"]
-EpisodeStatus = Literal["queued", "running", "finished", "stopped", "failed", "interrupted"]
 JOB_STATUSES: tuple[str, ...] = JobStatus.__args__  # type: ignore[attr-defined]
-EPISODE_STATUSES: tuple[str, ...] = EpisodeStatus.__args__  # type: ignore[attr-defined]
 Ablation = Literal["no-replan", "no-verifier", "no-planner", "no-monitor"]
 assert set(Ablation.__args__) == set(ABLATIONS)  # type: ignore[attr-defined]
 
@@ -31,7 +31,8 @@ class JobCreate(BaseModel):
          "ablations": []}]})
 
     tasks: list[str] = Field(min_length=1, max_length=200, description="task ids or suite names")
-    seeds: list[int] = Field(default=[0], min_length=1, max_length=1000)
+    seeds: list[StrictInt] = Field(default=[0], min_length=1, max_length=1000,
+                                   description="JSON integers (not strings, booleans or floats)")
     backend: BackendSpec = Field(default=BackendSpec(), description=(
         "the model backend and its settings (`oracle`: privileged simulator state, a test/demo backend; "
         "`openai`: any OpenAI-compatible server; `replay`: recorded exchanges). Recording and replay "
@@ -54,6 +55,14 @@ class JobCreate(BaseModel):
         from server.catalog import expand
 
         return expand(v)
+
+    @model_validator(mode="after")
+    def _finite(self) -> JobCreate:
+        try:
+            json.dumps(self.model_dump(mode="python"), allow_nan=False, default=str)
+        except ValueError:
+            raise ValueError("numbers must be finite (no NaN or Infinity)") from None
+        return self
 
     @model_validator(mode="after")
     def _size(self) -> JobCreate:

@@ -24,6 +24,7 @@ from server.service import Service
 
 router = APIRouter()
 REPLAY_PAGE = 500
+SINCE = re.compile(r"[0-9]{1,10}", re.ASCII)  # ASCII digits only: str.isdigit() and int() accept "١٢"
 
 
 @router.websocket("/ws/episodes/{episode_id}")
@@ -35,7 +36,7 @@ async def episode_stream(ws: WebSocket, episode_id: str) -> None:
         await ws.close(1008, why)
         return
     raw_since = ws.query_params.get("since", "0")
-    if not re.fullmatch(ID_PATTERN, episode_id) or not raw_since.isdigit() or int(raw_since) > MAX_SEED:
+    if not re.fullmatch(ID_PATTERN, episode_id) or not SINCE.fullmatch(raw_since) or int(raw_since) > MAX_SEED:
         await ws.close(1008, "bad episode id or since (a non-negative integer)")
         return
     if await run_in_threadpool(svc.store.get_episode, episode_id) is None:

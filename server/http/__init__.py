@@ -1,0 +1,1 @@
+"""HTTP edge pieces the app factory installs: error rendering, request guards, log redaction."""
