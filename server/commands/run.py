@@ -5,10 +5,18 @@ from __future__ import annotations
 import argparse
 import json
 import sys
+from typing import Any
 
 from pydantic import ValidationError
 
 from harness.config import ABLATIONS, EpisodeConfig
+from server.commands.errors import CLIError
+
+
+def register(sub: Any) -> None:
+    p = sub.add_parser("run", help="run one episode headless and print a summary")
+    add_run_arguments(p)
+    p.set_defaults(handler=cmd_run)
 
 
 def add_run_arguments(p: argparse.ArgumentParser) -> None:
@@ -44,8 +52,6 @@ def add_run_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def _role_models(items: list[str]) -> dict[str, str]:
-    from server.cli import CLIError
-
     out: dict[str, str] = {}
     for item in items:
         role, sep, model = item.partition("=")
@@ -57,7 +63,6 @@ def _role_models(items: list[str]) -> dict[str, str]:
 
 def cmd_run(args: argparse.Namespace) -> int:
     from server.backend_spec import BackendSpec
-    from server.cli import CLIError
     from sim.env import TaskEnv
     from sim.oracle.noise import OracleNoise
     from sim.tasks import get_task

@@ -8,10 +8,11 @@ import sys
 from pathlib import Path
 from typing import Any
 
+from server.commands.errors import CLIError
 from server.settings import Settings
 
 
-def add_serve_commands(sub: Any) -> None:
+def register(sub: Any) -> None:
     serve = sub.add_parser("serve", help="run the API server, job runner and dashboard")
     serve.add_argument("--host", help="bind address (default 127.0.0.1; loopback only without tokens)")
     serve.add_argument("--port", type=int, help="API port (default 8000)")
@@ -32,8 +33,6 @@ def add_serve_commands(sub: Any) -> None:
 
 def settings_from(args: argparse.Namespace) -> Settings:
     from pydantic import ValidationError
-
-    from server.cli import CLIError
 
     keys = ("host", "port", "dashboard_port", "data_dir", "db", "max_concurrency")
     overrides = {k: getattr(args, k) for k in keys if getattr(args, k, None) is not None}
@@ -65,7 +64,6 @@ def cmd_serve(args: argparse.Namespace) -> int:
     import uvicorn
 
     from server.app import create_app
-    from server.cli import CLIError
     from server.errors import SchemaOutdated
     from server.store import make_engine, prepare
 
