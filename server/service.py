@@ -5,6 +5,7 @@ from __future__ import annotations
 import hashlib
 import json
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any
 
 from harness.status import TERMINAL_STATUSES
@@ -36,17 +37,36 @@ class Service:
                 raise BadField(("body", "backend", name), "must be a relative path inside the data directory")
         if body.backend.name == "replay" and not body.backend.replay_from:
             raise BadField(("body", "backend", "replay_from"), "the replay backend needs replay_from")
+        if body.backend.replay_from and not self.recording(body.backend.replay_from).is_file():
+            raise BadField(("body", "backend", "replay_from"),
+                           f"no recording {body.backend.replay_from!r} in the data directory's recordings")
         spec = body.model_dump(mode="json")
         digest = hashlib.sha256(json.dumps(spec, sort_keys=True).encode()).hexdigest()
         if idempotency_key is not None:
             existing = self.store.job_by_key(idempotency_key)
             if existing is not None and existing.request_hash != digest:
                 raise Conflict("this Idempotency-Key was used for a different job request")
+            if existing is not None:
+                return self.job(existing.id), False
+        self._check_size(len(body.tasks) * len(body.seeds))
         episodes = [(task, seed, catalog.instruction(task)) for task in body.tasks for seed in body.seeds]
         job, created = self.store.create_job(spec, episodes, idempotency_key, digest)
         if created:
             self.runner.wake()
         return self.job(job.id), created
+
+    def recording(self, name: str) -> Path:
+        """Where a request's recording name lives (the worker resolves it the same way)."""
+        return self.settings.data_dir.resolve() / "recordings" / name
+
+    def _check_size(self, n: int) -> None:
+        per_job, queued_max = self.settings.max_episodes_per_job, self.settings.max_queued_episodes
+        if n > per_job:
+            raise BadField(("body",), f"a job may hold at most {per_job} episodes (tasks x seeds); this one has {n}")
+        queued = self.store.count_queued()
+        if queued + n > queued_max:
+            raise BadField(("body",), f"at most {queued_max} queued episodes over all jobs: {queued} are queued "
+                           f"and this job adds {n}; wait for some to run or cancel a job")
 
     def job(self, job_id: str) -> JobOut:
         row = self.store.get_job(job_id)

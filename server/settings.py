@@ -30,6 +30,8 @@ class Settings(BaseSettings):
     ws_compression: bool = Field(default=False, description="permessage-deflate on WebSockets (JPEG frames do not "
                                  "compress; it costs CPU per client)")
     dashboard: bool = Field(default=True, description="start the viser dashboard beside the API")
+    max_episodes_per_job: int = Field(default=500, ge=1, le=10_000, description="episodes one job may hold")
+    max_queued_episodes: int = Field(default=2000, ge=1, description="episodes waiting to run over all jobs")
 
     @field_validator("operator_token", "viewer_token")
     @classmethod

@@ -76,11 +76,16 @@ def make_backend(spec: dict[str, Any], env: Any, data_dir: str) -> VLM:
     from server.backend_spec import BackendSpec
 
     fields = dict(spec)
-    for name in ("replay_from", "record_to"):
-        if fields.get(name):
-            path = Path(data_dir) / "recordings" / fields[name]
-            path.parent.mkdir(parents=True, exist_ok=True)
-            fields[name] = str(path)
+    recordings = Path(data_dir) / "recordings"
+    if fields.get("replay_from"):
+        path = recordings / fields["replay_from"]
+        if not path.is_file():  # named as the request gave it: the server's paths stay private
+            raise FileNotFoundError(f"no recording {fields['replay_from']!r} in the data directory's recordings")
+        fields["replay_from"] = str(path)
+    if fields.get("record_to"):
+        path = recordings / fields["record_to"]
+        path.parent.mkdir(parents=True, exist_ok=True)
+        fields["record_to"] = str(path)
     return BackendSpec.model_validate(fields).build(env)
 
 

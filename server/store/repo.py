@@ -158,6 +158,11 @@ class Store:
                  .order_by(JobRow.created_at, JobRow.id, EpisodeRow.idx, EpisodeRow.attempt).limit(limit))
             return list(s.scalars(q))
 
+    def count_queued(self) -> int:
+        """Episodes waiting to run, over all jobs."""
+        with self.session() as s:
+            return s.scalar(select(func.count()).where(EpisodeRow.status == "queued")) or 0
+
     def mark_running(self, episode_id: str, pid: int | None) -> None:
         with self.session() as s, s.begin():
             s.execute(update(EpisodeRow).where(EpisodeRow.id == episode_id)
