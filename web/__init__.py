@@ -4,6 +4,6 @@ It draws only from episode events (`harness.events`) and acts only through the `
 protocol it is handed, so it never imports the server or the simulator.
 """
 
-from web.control import Control, ControlError, Message
+from web.control_protocol import Control, ControlError, Message
 
 __all__ = ["Control", "ControlError", "Message"]

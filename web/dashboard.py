@@ -20,7 +20,7 @@ from typing import Any
 
 import viser
 
-from web.control import Control
+from web.control_protocol import Control
 from web.view import View
 
 log = logging.getLogger("motormind.dashboard")

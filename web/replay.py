@@ -10,7 +10,7 @@ from __future__ import annotations
 import bisect
 from typing import Any
 
-from web.control import Control
+from web.control_protocol import Control
 from web.state import EpisodeState
 
 PAGE = 2000

@@ -15,8 +15,8 @@ import numpy as np
 import viser
 
 from web import panels
-from web.control import ControlError, Message
-from web.controls import FOLLOW_LATEST, NO_EPISODES, build_controls
+from web.control_protocol import ControlError, Message
+from web.operator_panel import FOLLOW_LATEST, NO_EPISODES, build_controls
 from web.replay import Timeline
 from web.scene import SceneMirror
 from web.state import EpisodeState

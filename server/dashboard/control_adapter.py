@@ -1,4 +1,4 @@
-"""`ServiceControl`: the `web.control.Control` the dashboard is handed, implemented over the
+"""`ServiceControl`: the `web.control_protocol.Control` the dashboard is handed, implemented over the
 `Service` (store reads, job submission, operator commands, live subscriptions)."""
 
 from __future__ import annotations
@@ -23,14 +23,14 @@ log = logging.getLogger("motormind.dashboard")
 
 
 class ServiceControl:
-    """`web.control.Control` over the service: store reads, job submission, operator commands and
+    """`web.control_protocol.Control` over the service: store reads, job submission, operator commands and
     a live subscription (stored events, then the event bus) delivered from the app's event loop."""
 
     def __init__(self, svc: Service, loop: asyncio.AbstractEventLoop) -> None:
         self.svc, self.loop = svc, loop
 
     def _error(self, err: Exception) -> Exception:
-        from web.control import ControlError
+        from web.control_protocol import ControlError
 
         if isinstance(err, ValidationError):
             return ControlError("; ".join(f"{'.'.join(map(str, e['loc']))}: {e['msg']}" for e in err.errors()))

@@ -1,5 +1,5 @@
 from server.backend_spec import BackendSpec
-from web.controls import launch_spec
+from web.operator_panel import launch_spec
 
 
 def test_oracle_fields_only_for_the_oracle() -> None:

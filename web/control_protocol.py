@@ -1,7 +1,7 @@
 """The control protocol the dashboard is handed: everything it may ask of the service.
 
 The dashboard never imports the server; the server implements `Control` with its `Service`
-(see `server/routes/dashboard.py`). Every method may be called from any thread. Methods that
+(see `server/dashboard/control_adapter.py`). Every method may be called from any thread. Methods that
 change something raise `ControlError` with a message fit to show an operator.
 """
 
