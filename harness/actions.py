@@ -9,7 +9,7 @@ what is allowed, so it can be sent back as a correction request.
 from __future__ import annotations
 
 import math
-from typing import Annotated, Literal, Union
+from typing import Annotated, Literal, Union, get_args
 
 from pydantic import BaseModel, ConfigDict, Field, TypeAdapter, ValidationError, field_validator, model_validator
 
@@ -19,9 +19,9 @@ MoveDirection = Literal["forward", "backward", "left", "right", "up", "down"]
 RotateDirection = Literal["yaw_left", "yaw_right", "pitch_up", "pitch_down", "roll_ccw", "roll_cw"]
 Axis = Literal["+x", "-x", "+y", "-y", "+z", "-z"]
 
-MOVE_DIRECTIONS: tuple[str, ...] = ("forward", "backward", "left", "right", "up", "down")
-ROTATE_DIRECTIONS: tuple[str, ...] = ("yaw_left", "yaw_right", "pitch_up", "pitch_down", "roll_ccw", "roll_cw")
-AXES: tuple[str, ...] = ("+x", "-x", "+y", "-y", "+z", "-z")
+MOVE_DIRECTIONS: tuple[str, ...] = get_args(MoveDirection)
+ROTATE_DIRECTIONS: tuple[str, ...] = get_args(RotateDirection)
+AXES: tuple[str, ...] = get_args(Axis)
 
 
 class _Strict(BaseModel):

@@ -2,13 +2,14 @@
 
 from __future__ import annotations
 
-from typing import Literal
+from typing import Literal, get_args
 
 from pydantic import BaseModel, ConfigDict, Field, field_validator
 
 from harness.safety import SafetyEnvelope
 
-ABLATIONS: tuple[str, ...] = ("no-replan", "no-verifier", "no-planner", "no-monitor")
+Ablation = Literal["no-replan", "no-verifier", "no-planner", "no-monitor"]
+ABLATIONS: tuple[Ablation, ...] = get_args(Ablation)
 Schedule = Literal["concurrent", "sync"]
 
 
@@ -42,5 +43,5 @@ class EpisodeConfig(BaseModel):
             raise ValueError(f"unknown ablation(s) {unknown}; valid: {list(ABLATIONS)}")
         return v
 
-    def ablated(self, name: str) -> bool:
+    def ablated(self, name: Ablation) -> bool:
         return name in self.ablations

@@ -38,13 +38,14 @@ AXIS_VECTORS: dict[str, Vec3] = {
     "-z": (0.0, 0.0, -1.0),
 }
 
-_AXIS_WORDS = (("forward", "backward"), ("left", "right"), ("up", "down"))
+AXIS_WORD_PAIRS: tuple[tuple[str, str], ...] = (("forward", "backward"), ("left", "right"), ("up", "down"))
+"""The (positive, negative) direction words along base x, y and z."""
 
 
 def offset_in_words(delta_mm: Vec3 | NDArray[np.float64], min_mm: float = 2.0) -> str:
     """Describe a base-frame offset in the action vocabulary: '120 mm forward, 35 mm left'."""
     parts: list[str] = []
-    for value, (pos, neg) in zip(delta_mm, _AXIS_WORDS, strict=True):
+    for value, (pos, neg) in zip(delta_mm, AXIS_WORD_PAIRS, strict=True):
         if abs(value) >= min_mm:
             parts.append(f"{abs(value):.0f} mm {pos if value > 0 else neg}")
     return ", ".join(parts) if parts else "within 2 mm"
@@ -73,13 +74,19 @@ def matrix_to_rpy(rot: NDArray[np.float64]) -> Vec3:
     return (math.degrees(roll), math.degrees(pitch), math.degrees(yaw))
 
 
-def axis_angle_matrix(axis: Vec3, angle_deg: float) -> NDArray[np.float64]:
-    """Rodrigues rotation about a unit axis."""
+def axis_angle_matrix(axis: Vec3 | NDArray[np.float64], angle_deg: float) -> NDArray[np.float64]:
+    """Rodrigues rotation about an axis (normalised here), by `angle_deg` degrees, right-hand rule."""
     a = np.asarray(axis, dtype=float)
     a = a / np.linalg.norm(a)
     t = math.radians(angle_deg)
     k = np.array([[0, -a[2], a[1]], [a[2], 0, -a[0]], [-a[1], a[0], 0]])
     return np.eye(3) + math.sin(t) * k + (1 - math.cos(t)) * (k @ k)
+
+
+def rotation_angle_deg(a: NDArray[np.float64], b: NDArray[np.float64]) -> float:
+    """The angle of the rotation taking orientation `a` to `b`, in degrees (0 to 180)."""
+    c = (float(np.trace(a.T @ b)) - 1.0) / 2.0
+    return math.degrees(math.acos(max(-1.0, min(1.0, c))))
 
 
 def tilt_from_down_deg(rot: NDArray[np.float64]) -> float:

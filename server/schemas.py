@@ -7,15 +7,13 @@ from typing import Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, StrictInt, field_validator, model_validator
 
-from harness.config import ABLATIONS, Budgets
+from harness.config import ABLATIONS, Ablation, Budgets
 from harness.events import Event
 from harness.status import EpisodeStatus
 from server.backend_spec import BackendSpec
 
 JobStatus = Literal["queued", "running", "finished", "cancelled", "interrupted"]
 JOB_STATUSES: tuple[str, ...] = JobStatus.__args__  # type: ignore[attr-defined]
-Ablation = Literal["no-replan", "no-verifier", "no-planner", "no-monitor"]
-assert set(Ablation.__args__) == set(ABLATIONS)  # type: ignore[attr-defined]
 
 ID_PATTERN = r"^[A-Za-z0-9_-]{1,64}$"
 NAME_PATTERN = r"^[A-Za-z0-9_.-]{1,128}$"

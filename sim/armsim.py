@@ -6,20 +6,20 @@ thread runs through `SimRobot.run_on_sim_thread`).
 
 from __future__ import annotations
 
-import math
 from collections.abc import Callable
 
 import mujoco
 import numpy as np
 from numpy.typing import NDArray
 
+from harness.geometry import matrix_to_rpy, rotation_angle_deg
 from harness.state import RobotState
 from sim.cameras import CameraRig
 from sim.errors import SimError
 from sim.gripper import FINGER_JOINTS, FINGER_TRAVEL_M, GRIP_ACTUATORS, PAD_NAMES
 from sim.ik import DiffIK
 from sim.scene import Scene
-from sim.xarm6 import HOME_JOINTS_DEG, JOINT_NAMES, mat_to_rpy
+from sim.xarm6 import HOME_JOINTS_DEG, JOINT_NAMES
 
 CONTROL_DT = 0.05
 HOLD_MIN_GAP_M = 0.002
@@ -169,7 +169,7 @@ class ArmSim:
         gap_mm = self.gap_m() * 1000.0
         return RobotState(
             tool_pos_mm=(float(pos[0] * 1000), float(pos[1] * 1000), float(pos[2] * 1000)),
-            tool_rpy_deg=tuple(math.degrees(a) for a in mat_to_rpy(mat)),  # type: ignore[arg-type]
+            tool_rpy_deg=matrix_to_rpy(mat),
             gripper_width_mm=gap_mm,
             gripper_closed=float(np.mean(self.data.ctrl[self.grip_act])) * 2000.0 < gap_mm - 1.0 or gap_mm < 2.0,
             holding=self.holding() is not None,
@@ -196,7 +196,3 @@ class ArmSim:
         self.last_observed_tcp, self.last_observed_mat = self.tcp()
 
 
-def rotation_angle_deg(a: NDArray[np.float64], b: NDArray[np.float64]) -> float:
-    """The angle of the rotation taking orientation a to b."""
-    c = (float(np.trace(a.T @ b)) - 1.0) / 2.0
-    return math.degrees(math.acos(max(-1.0, min(1.0, c))))

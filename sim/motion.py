@@ -12,8 +12,9 @@ import threading
 from dataclasses import dataclass
 
 import numpy as np
-from numpy.typing import NDArray
 
+from harness.geometry import axis_angle_matrix, rotation_angle_deg
+from harness.safety import SafetyEnvelope
 from harness.robot import (
     ActionOutcome,
     CancelToken,
@@ -24,7 +25,7 @@ from harness.robot import (
     TranslateStep,
     WaitStep,
 )
-from sim.armsim import CONTROL_DT, ArmSim, ControlHookError, rotation_angle_deg
+from sim.armsim import CONTROL_DT, ArmSim, ControlHookError
 from sim.gripper import MAX_GAP_M
 from sim.xarm6 import HOME_JOINTS_DEG
 
@@ -37,20 +38,25 @@ GRIP_SPEED_M_S = 0.10
 HOME_JOINT_SPEED_RAD_S = math.radians(60.0)
 
 
+_ENVELOPE = SafetyEnvelope()
+
+
 @dataclass(frozen=True)
 class SpeedLimits:
-    default_mm_s: float = 100.0
-    max_mm_s: float = 250.0
-    default_deg_s: float = 30.0
-    max_deg_s: float = 60.0
+    """The embodiment's own speed caps, a second line behind the Controller's envelope.
 
+    By default they are the envelope's (`SafetyEnvelope`): one set of numbers, enforced twice.
+    """
 
-def _axis_angle(axis: NDArray[np.float64], angle: float) -> NDArray[np.float64]:
-    x, y, z = axis
-    c, s, t = math.cos(angle), math.sin(angle), 1 - math.cos(angle)
-    return np.array([[t * x * x + c, t * x * y - s * z, t * x * z + s * y],
-                     [t * x * y + s * z, t * y * y + c, t * y * z - s * x],
-                     [t * x * z - s * y, t * y * z + s * x, t * z * z + c]])
+    default_mm_s: float = _ENVELOPE.default_speed_mm_s
+    max_mm_s: float = _ENVELOPE.max_speed_mm_s
+    default_deg_s: float = _ENVELOPE.default_rot_speed_deg_s
+    max_deg_s: float = _ENVELOPE.max_rot_speed_deg_s
+
+    @classmethod
+    def from_envelope(cls, envelope: SafetyEnvelope) -> SpeedLimits:
+        return cls(default_mm_s=envelope.default_speed_mm_s, max_mm_s=envelope.max_speed_mm_s,
+                   default_deg_s=envelope.default_rot_speed_deg_s, max_deg_s=envelope.max_rot_speed_deg_s)
 
 
 class MotionExecutor:
@@ -123,7 +129,7 @@ class MotionExecutor:
         goal_p, goal_r = p0, r0
         for i in range(1, n + 2 + round(SETTLE_S / CONTROL_DT)):
             s = min(1.0, i / n)
-            goal_p, goal_r = p0 + s * delta, _axis_angle(axis, s * angle) @ r0
+            goal_p, goal_r = p0 + s * delta, axis_angle_matrix(axis, math.degrees(s * angle)) @ r0
             q_cmd = sim.ik.solve(q_cmd, goal_p, goal_r, CONTROL_DT)
             ik_p, _ = sim.ik.fk(q_cmd)
             sim.set_arm_ctrl(q_cmd)

@@ -13,9 +13,9 @@ from typing import TYPE_CHECKING
 import mujoco
 import numpy as np
 
+from harness.geometry import matrix_to_rpy
 from harness.state import Vec3
 from sim.catalog import Kind
-from sim.xarm6 import mat_to_rpy
 
 if TYPE_CHECKING:
     from sim.armsim import ArmSim
@@ -103,7 +103,7 @@ def build_snapshot(sim: ArmSim) -> WorldSnapshot:
             round_inner=e.round_inner,
         )
     pos, mat = sim.tcp()
-    rpy = tuple(math.degrees(a) for a in mat_to_rpy(mat))
+    rpy = matrix_to_rpy(mat)
     return WorldSnapshot(
         t_sim=float(d.time), objects=objects, tcp_pos_mm=(float(pos[0] * 1000), float(pos[1] * 1000), float(pos[2] * 1000)),
         tcp_rpy_deg=(rpy[0], rpy[1], rpy[2]), gripper_gap_mm=sim.gap_m() * 1000.0, holding=sim.holding(),

@@ -13,6 +13,7 @@ import mujoco
 import numpy as np
 from numpy.typing import NDArray
 
+from harness.geometry import rpy_to_matrix
 from sim.gripper import FLANGE_TO_TCP_M, add_gripper
 
 JOINT_NAMES: tuple[str, ...] = tuple(f"joint{i}" for i in range(1, 7))
@@ -53,30 +54,9 @@ ARM_CONTYPE, ARM_CONAFFINITY = 2, 1
 def rpy_to_quat(rpy: tuple[float, float, float]) -> NDArray[np.float64]:
     """URDF rpy (fixed-axis X-Y-Z, R = Rz Ry Rx) to a MuJoCo wxyz quaternion."""
     quat = np.zeros(4)
-    mat = rpy_to_mat(rpy)
+    mat = rpy_to_matrix((math.degrees(rpy[0]), math.degrees(rpy[1]), math.degrees(rpy[2])))
     mujoco.mju_mat2Quat(quat, mat.reshape(-1))
     return quat
-
-
-def rpy_to_mat(rpy: tuple[float, float, float]) -> NDArray[np.float64]:
-    r, p, y = rpy
-    cr, sr, cp, sp, cy, sy = math.cos(r), math.sin(r), math.cos(p), math.sin(p), math.cos(y), math.sin(y)
-    rx = np.array([[1, 0, 0], [0, cr, -sr], [0, sr, cr]])
-    ry = np.array([[cp, 0, sp], [0, 1, 0], [-sp, 0, cp]])
-    rz = np.array([[cy, -sy, 0], [sy, cy, 0], [0, 0, 1]])
-    return rz @ ry @ rx
-
-
-def mat_to_rpy(mat: NDArray[np.float64]) -> tuple[float, float, float]:
-    """Rotation matrix to fixed-axis X-Y-Z rpy (radians), as the xArm SDK reports it."""
-    pitch = math.asin(max(-1.0, min(1.0, -float(mat[2, 0]))))
-    if abs(float(mat[2, 0])) < 1.0 - 1e-9:
-        roll = math.atan2(float(mat[2, 1]), float(mat[2, 2]))
-        yaw = math.atan2(float(mat[1, 0]), float(mat[0, 0]))
-    else:  # gimbal lock: put everything in yaw
-        roll = 0.0
-        yaw = math.atan2(-float(mat[0, 1]), float(mat[1, 1]))
-    return roll, pitch, yaw
 
 
 def add_xarm6(spec: mujoco.MjSpec, *, with_finger_joints: bool = True, actuated: bool = True) -> None:
@@ -140,5 +120,5 @@ def build_arm_model() -> mujoco.MjModel:
 
 __all__ = [
     "ARM_CONAFFINITY", "ARM_CONTYPE", "FLANGE_TO_TCP_M", "HOME_JOINTS_DEG", "JOINT_LIMITS_DEG", "JOINT_NAMES",
-    "add_xarm6", "build_arm_model", "mat_to_rpy", "rpy_to_mat", "rpy_to_quat", "set_model_options",
+    "add_xarm6", "build_arm_model", "rpy_to_quat", "set_model_options",
 ]

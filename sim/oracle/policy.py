@@ -9,6 +9,7 @@ from __future__ import annotations
 import math
 from typing import Any
 
+from harness.geometry import AXIS_WORD_PAIRS
 from sim.oracle.view import ObjectView, OracleScene
 from sim.tasks.predicates import Relation
 
@@ -26,7 +27,7 @@ Proposal = dict[str, Any]
 def _moves(delta: tuple[float, float, float]) -> list[dict[str, Any]]:
     """Split a base-frame offset into direction-word moves of at most MAX_MOVE_MM each."""
     out: list[dict[str, Any]] = []
-    for value, (pos, neg) in zip(delta, (("forward", "backward"), ("left", "right"), ("up", "down")), strict=True):
+    for value, (pos, neg) in zip(delta, AXIS_WORD_PAIRS, strict=True):
         remaining = abs(value)
         while remaining >= 1.0:
             step = min(remaining, MAX_MOVE_MM)

@@ -9,7 +9,8 @@ import numpy as np
 import pytest
 from numpy.typing import NDArray
 
-from sim.xarm6 import HOME_JOINTS_DEG, build_arm_model, mat_to_rpy, rpy_to_mat
+from harness.geometry import matrix_to_rpy, rpy_to_matrix
+from sim.xarm6 import HOME_JOINTS_DEG, build_arm_model
 
 # (d mm, a mm, alpha deg, theta offset deg)
 DH = (
@@ -55,8 +56,8 @@ def test_all_zero_flange_pose() -> None:
     model = build_arm_model()
     t = mj_flange(model, mujoco.MjData(model), [0.0] * 6)
     assert np.allclose(t[:3, 3], [207.0, 0.0, 112.0], atol=1e-6)
-    assert np.allclose(t[:3, :3], rpy_to_mat((math.pi, 0.0, 0.0)), atol=1e-9)
-    roll, pitch, yaw = np.degrees(mat_to_rpy(t[:3, :3]))
+    assert np.allclose(t[:3, :3], rpy_to_matrix((180.0, 0.0, 0.0)), atol=1e-9)
+    roll, pitch, yaw = matrix_to_rpy(t[:3, :3])
     assert abs(abs(roll) - 180.0) < 1e-6 and abs(pitch) < 1e-6 and abs(yaw) < 1e-6
     assert np.allclose(dh_flange([0.0] * 6)[:3, 3], [207.0, 0.0, 112.0], atol=1e-3)
 
