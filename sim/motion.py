@@ -14,7 +14,6 @@ from dataclasses import dataclass
 import numpy as np
 
 from harness.geometry import axis_angle_matrix, rotation_angle_deg
-from harness.safety import SafetyEnvelope
 from harness.robot import (
     ActionOutcome,
     CancelToken,
@@ -25,6 +24,7 @@ from harness.robot import (
     TranslateStep,
     WaitStep,
 )
+from harness.safety import SafetyEnvelope
 from sim.armsim import CONTROL_DT, ArmSim, ControlHookError
 from sim.gripper import MAX_GAP_M
 from sim.xarm6 import HOME_JOINTS_DEG
