@@ -13,12 +13,13 @@ from typing import TYPE_CHECKING, Any
 
 import viser
 
+from harness.config import ABLATIONS
+
 if TYPE_CHECKING:
     from web.view import View
 
 FOLLOW_LATEST = "follow the latest episode"
 NO_EPISODES = "(no stored episodes)"
-ABLATIONS = ("no-replan", "no-verifier", "no-planner", "no-monitor")
 SPEEDS = ("0.5x", "1x", "2x", "5x", "10x")
 
 
