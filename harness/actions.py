@@ -148,12 +148,20 @@ _HINTS = {
 
 
 def format_validation_error(err: ValidationError, what: str) -> str:
-    """Render a pydantic error as a short correction request listing the allowed values."""
+    """Render a pydantic error as a short correction request listing the allowed values.
+
+    The one formatter for every answer that goes back to a model (the Executor's refused
+    proposals and every client's schema re-asks): one line per problem with its location, the
+    allowed values where the schema has a closed set, and the action hints for action fields.
+    """
     lines = [f"invalid {what}:"]
     kinds: set[str] = set()
-    for e in err.errors():
+    for e in err.errors(include_url=False):
         loc = ".".join(str(p) for p in e["loc"]) or "(root)"
-        lines.append(f"- {loc}: {e['msg']}")
+        msg = e["msg"]
+        if e["type"] == "extra_forbidden":
+            msg = f"{msg} (a field the schema does not have: remove it)"
+        lines.append(f"- {loc}: {msg}")
         for part in e["loc"]:
             if isinstance(part, str) and part in _HINTS:
                 kinds.add(part)

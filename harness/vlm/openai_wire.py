@@ -18,6 +18,7 @@ from typing import Any
 import httpx
 from pydantic import BaseModel, ValidationError
 
+from harness.actions import format_validation_error
 from harness.errors import VLMError
 from harness.vlm.images import to_jpeg_data_url
 from harness.vlm.jsonparse import JSONExtractionError, extract_json_object
@@ -244,14 +245,6 @@ def read_response(resp: httpx.Response, url: str, sent_format: bool) -> Exchange
     return Exchange(text=text, finish_reason=finish_reason, prompt_tokens=tokens[0], completion_tokens=tokens[1])
 
 
-def _format_validation_error(exc: ValidationError) -> str:
-    lines = []
-    for err in exc.errors(include_url=False):
-        loc = ".".join(str(p) for p in err.get("loc", ())) or "(root)"
-        lines.append(f"{loc}: {err.get('msg', 'invalid')}")
-    return f"{exc.error_count()} validation error(s) for {exc.title}: " + "; ".join(lines)
-
-
 def parse_answer(schema: type[T], text: str, finish_reason: str | None) -> T:
     """The model's text as a validated object, or `Malformed` with a message for the re-ask."""
     truncated = finish_reason == "length"
@@ -269,4 +262,4 @@ def parse_answer(schema: type[T], text: str, finish_reason: str | None) -> T:
     try:
         return schema.model_validate(obj)
     except ValidationError as exc:
-        raise Malformed(clip(_format_validation_error(exc))) from None
+        raise Malformed(clip(format_validation_error(exc, f"{schema.__name__} answer"))) from None

@@ -65,3 +65,15 @@ def test_proposal_round_trips_through_json() -> None:
     p = Proposal(assessment="ok", done=True, command=Command(actions=[MoveAction(direction="down", distance_mm=20)]))
     assert parse_proposal(p.model_dump(mode="json")) == p
     assert describe_action(p.command.actions[0]) == "move down 20 mm"  # type: ignore[union-attr]
+
+
+def test_client_reasks_use_the_same_formatter_with_action_hints() -> None:
+    """A schema failure in any client's answer goes back to the model with the allowed values."""
+    from harness.vlm.openai_wire import Malformed, parse_answer
+
+    bad = '{"assessment": "go", "command": {"actions": [{"type": "move", "direction": "sideways", "distance_mm": 5}]}}'
+    with pytest.raises(Malformed) as info:
+        parse_answer(Proposal, bad, "stop")
+    text = str(info.value)
+    assert "invalid Proposal answer:" in text
+    assert "command.actions.0.move" in text and "hint: move needs 'direction' in ['forward'" in text
