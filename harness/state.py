@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import NDArray
@@ -86,4 +86,3 @@ class Observation:
     t_wall: float
     t_sim: float
     instruction: str = ""
-    extras: dict[str, object] = field(default_factory=dict)

@@ -90,10 +90,6 @@ class Store:
                     counts["success"] = counts.get("success", 0) + n
         return out
 
-    def set_job_status(self, job_id: str, status: str) -> None:
-        with self.session() as s, s.begin():
-            s.execute(update(JobRow).where(JobRow.id == job_id).values(status=status, updated_at=time.time()))
-
     def refresh_job(self, job_id: str) -> str:
         """Derive an active job's status from its episodes; cancelled/interrupted jobs keep theirs."""
         with self.session() as s, s.begin():
@@ -240,10 +236,6 @@ class Store:
             q = (select(EventRow).where(EventRow.episode_id == episode_id, EventRow.seq >= since)
                  .order_by(EventRow.seq).limit(limit))
             return list(s.scalars(q))
-
-    def count_events(self, episode_id: str) -> int:
-        with self.session() as s:
-            return s.scalar(select(func.count()).where(EventRow.episode_id == episode_id)) or 0
 
     def add_frame(self, episode_id: str, seq: int, camera: str, t_sim: float, jpeg: bytes) -> None:
         with self.session() as s, s.begin():

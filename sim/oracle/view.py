@@ -5,7 +5,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from sim.catalog import CatalogEntry, get_entry
+from sim.catalog import CatalogEntry
 from sim.tasks.predicates import BodyState, PlacementCheck, Relation, check_placement
 
 
@@ -55,7 +55,3 @@ class OracleScene:
     def xy_distance(self, name: str) -> float:
         o = self.objects[name]
         return math.hypot(o.pos_mm[0] - self.tcp_mm[0], o.pos_mm[1] - self.tcp_mm[1])
-
-
-def catalog_of(name: str) -> CatalogEntry:
-    return get_entry(name)
