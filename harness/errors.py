@@ -21,11 +21,3 @@ class RobotFault(HarnessError):
 
 class VLMError(HarnessError):
     """A model call failed for good (after the backend's own retries and re-asks)."""
-
-
-class BudgetExceeded(HarnessError):
-    """An episode budget ran out; `reason` names which."""
-
-    def __init__(self, reason: str, message: str | None = None) -> None:
-        super().__init__(message or reason)
-        self.reason = reason

@@ -23,7 +23,6 @@ from sim.xarm6 import add_xarm6, set_model_options
 TABLE_RGBA = (0.62, 0.62, 0.65, 1.0)
 TABLE_HALF_M = (0.55, 0.65, 0.02)
 TABLE_CENTER_M = (0.30, 0.0, -0.02)
-WORK_AREA_MM = ((250.0, 600.0), (-300.0, 300.0))
 OBJ_FRICTION = (0.9, 0.01, 0.0005)
 OBJ_SOLREF = (0.01, 1.0)
 OBJ_SOLIMP = (0.95, 0.99, 0.001, 0.5, 2.0)
