@@ -9,6 +9,7 @@ from typing import Any
 from harness.config import Budgets, EpisodeConfig
 from harness.episode import Episode
 from harness.events import Event
+from harness.operator import OperatorChannel
 from harness.testing import FakeRobot, ScriptedVLM, quiet_monitor
 from harness.vlm.protocol import TextPart, VLMRequest
 
@@ -68,8 +69,8 @@ class Recorder:
 
 
 def episode(robot: FakeRobot, vlm: ScriptedVLM, instruction: str = "do it", *, sink: Recorder | None = None,
-            budgets: Budgets | None = None, **config: Any) -> Episode:
+            budgets: Budgets | None = None, operator: OperatorChannel | None = None, **config: Any) -> Episode:
     monitor_period_s = config.pop("monitor_period_s", 5.0)
     cfg = EpisodeConfig(budgets=budgets or Budgets(), **config)
     return Episode(robot, vlm, instruction, cfg, sinks=[sink] if sink else None, sim_clock=robot.sim_time,
-                   monitor_period_s=monitor_period_s)
+                   operator=operator, monitor_period_s=monitor_period_s)
