@@ -1,8 +1,11 @@
-"""Browser-test set-up: Debian's Chromium (installed with apt-get when missing) and Playwright.
+"""Browser-test set-up: Debian's Chromium (installed with apt-get once per machine) and Playwright.
 
 Playwright drives the system Chromium through `executable_path` (never `playwright install`,
-which downloads a browser build). Without root and outside CI the browser tests skip when
-Chromium is missing; under CI=true a missing browser is an error, never a skip.
+which downloads a browser build). A Chromium already on the machine is used as it is
+(`$MOTORMIND_CHROMIUM`, `/usr/bin/chromium`, `chromium` or `chromium-browser` on PATH): apt-get
+runs only when none is found, so it runs once per machine, not once per test run. Without root
+and outside CI the browser tests skip when Chromium is missing; under CI=true a missing browser
+is an error, never a skip.
 """
 
 from __future__ import annotations
@@ -27,21 +30,33 @@ def _unavailable(why: str) -> NoReturn:
     pytest.skip(why)
 
 
+def installed_chromium() -> str | None:
+    """A Chromium binary already on this machine, or None."""
+    candidates = [os.environ.get("MOTORMIND_CHROMIUM", ""), CHROMIUM, shutil.which("chromium") or "",
+                  shutil.which("chromium-browser") or ""]
+    return next((c for c in candidates if c and os.access(c, os.X_OK)), None)
+
+
 @pytest.fixture(scope="session")
 def chromium_path() -> str:
-    if not os.path.exists(CHROMIUM):
-        if os.geteuid() != 0 and not IN_CI:
-            pytest.skip(f"{CHROMIUM} is missing and installing it needs root (apt-get install chromium)")
-        apt = shutil.which("apt-get")
-        if apt is None:
-            _unavailable("no apt-get to install chromium with")
-        env = {**os.environ, "DEBIAN_FRONTEND": "noninteractive"}
+    found = installed_chromium()
+    if found is not None:
+        return found
+    if os.geteuid() != 0 and not IN_CI:
+        pytest.skip(f"{CHROMIUM} is missing and installing it needs root (apt-get install chromium)")
+    apt = shutil.which("apt-get")
+    if apt is None:
+        _unavailable("no apt-get to install chromium with")
+    env = {**os.environ, "DEBIAN_FRONTEND": "noninteractive"}
+    install = [apt, "install", "-y", "-qq", "chromium"]
+    done = subprocess.run(install, env=env, capture_output=True, text=True, timeout=900)
+    if done.returncode != 0:  # stale or missing package lists: refresh them once and retry
         subprocess.run([apt, "update", "-qq"], check=False, env=env, capture_output=True, timeout=600)
-        done = subprocess.run([apt, "install", "-y", "-qq", "chromium"], env=env, capture_output=True, text=True,
-                              timeout=900)
-        if done.returncode != 0 or not os.path.exists(CHROMIUM):
-            _unavailable(f"apt-get install chromium failed: {done.stderr[-500:]}")
-    return CHROMIUM
+        done = subprocess.run(install, env=env, capture_output=True, text=True, timeout=900)
+    found = installed_chromium()
+    if done.returncode != 0 or found is None:
+        _unavailable(f"apt-get install chromium failed: {done.stderr[-500:]}")
+    return found
 
 
 @pytest.fixture(scope="module")
