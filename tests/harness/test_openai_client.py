@@ -186,11 +186,21 @@ def test_429_retry_after_is_honoured(vlm_server: ScriptedVLMServer, make_client:
     assert result.latency_s >= 0.3
 
 
-def test_retry_after_is_capped(vlm_server: ScriptedVLMServer, make_client: Any) -> None:
+def test_retry_after_is_capped(vlm_server: ScriptedVLMServer, make_client: Any,
+                               monkeypatch: pytest.MonkeyPatch) -> None:
     vlm_server.push(Reply.status(503, "busy", headers={"Retry-After": "30"}), Reply.answer(GOOD))
-    t0 = time.monotonic()
-    make_client(retry_after_cap_s=0.05).call(request())
-    assert time.monotonic() - t0 < 2.0
+    client = make_client(retry_after_cap_s=0.05)
+    waits: list[float] = []
+    delay = client._delay
+
+    def spy(retry: int, retry_after_s: float | None) -> float:
+        waits.append(delay(retry, retry_after_s))
+        return waits[-1]
+
+    monkeypatch.setattr(client, "_delay", spy)
+    assert client.call(request()).value.success
+    assert waits == [0.05], "a 30 s Retry-After is capped at retry_after_cap_s"
+    assert len(vlm_server.chat_requests) == 2
 
 
 def test_500_then_success(vlm_server: ScriptedVLMServer, make_client: Any) -> None:
@@ -209,13 +219,15 @@ def test_retries_exhausted_raise_with_the_last_status(vlm_server: ScriptedVLMSer
 
 
 def test_stall_times_out_then_retry_succeeds(vlm_server: ScriptedVLMServer, make_client: Any) -> None:
-    vlm_server.push(Reply.stall(2.0), Reply.answer(GOOD))
+    # The stalled reply is a valid answer too: a client that waited it out would return it.
+    stalled = {**GOOD, "reason": "the stalled reply"}
+    vlm_server.push(Reply.stall(2.0, then=Reply.answer(stalled)), Reply.answer(GOOD))
     t0 = time.monotonic()
     result = make_client(read_timeout_s=0.3).call(request())
     elapsed = time.monotonic() - t0
-    assert result.value.success and result.attempts == 2
-    assert len(vlm_server.chat_requests) == 2
-    assert 0.3 <= elapsed < 1.5
+    assert result.value.reason == GOOD["reason"], "the client must give up on the stall and retry"
+    assert result.attempts == 2 and len(vlm_server.chat_requests) == 2
+    assert elapsed >= 0.3  # it waited for the read timeout first
 
 
 def test_dropped_connection_is_retried(vlm_server: ScriptedVLMServer, make_client: Any) -> None:
