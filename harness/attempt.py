@@ -10,7 +10,15 @@ from harness.actions import Proposal, describe_action
 from harness.config import EpisodeConfig
 from harness.controller import Controller
 from harness.errors import SafetyViolation
-from harness.events import EventLog
+from harness.events import (
+    ActionEndPayload,
+    ActionStartPayload,
+    EventLog,
+    ProposalPayload,
+    ProposalRejectedPayload,
+    Ray,
+    TargetEstimatePayload,
+)
 from harness.grounding import locate
 from harness.monitor import AttemptMonitor
 from harness.operator import OperatorChannel
@@ -67,8 +75,7 @@ class Attempt:
                 proposal: Proposal = ep.call(executor_request(
                     ep.instruction, self.subgoal, now, self.history, ep.config.envelope, target_hint=self.target_hint,
                     memory_note=ep.memory_note(), evidence=ep.evidence + alerts, history_len=ep.config.history_len))
-                ep.log.emit("proposal", index=self.index, attempt=self.attempt, cycle=ep.cycles,
-                            proposal=proposal.model_dump(mode="json"))
+                ep.log.emit(ProposalPayload(index=self.index, attempt=self.attempt, cycle=ep.cycles, proposal=proposal))
                 record, refused, cancel_reason = self._execute(proposal)
                 self.history.append(record)
                 ep.progress(record.line())
@@ -104,13 +111,13 @@ class Attempt:
         estimate = locate(self.subgoal.target, boxes, cams, obs.frames)
         if estimate is None:
             self.target_hint = f"{self.subgoal.target}: not located in the camera views"
-            ep.log.emit("target_estimate", label=self.subgoal.target, located=False, boxes=boxes)
+            ep.log.emit(TargetEstimatePayload(label=self.subgoal.target, located=False, boxes=boxes))
             return
         self.target_hint = estimate.describe(obs.state.tool_pos_mm)
-        ep.log.emit("target_estimate", label=estimate.label, located=True, position_mm=list(estimate.position_mm),
-                    uncertainty_mm=estimate.uncertainty_mm, disagreement_mm=estimate.disagreement_mm,
-                    method=estimate.method, views=list(estimate.views), boxes=boxes,
-                    rays=[{"camera": c, "origin": list(o), "direction": list(d)} for c, o, d in estimate.rays])
+        ep.log.emit(TargetEstimatePayload(
+            label=estimate.label, located=True, position_mm=estimate.position_mm, uncertainty_mm=estimate.uncertainty_mm,
+            disagreement_mm=estimate.disagreement_mm, method=estimate.method, views=estimate.views, boxes=boxes,
+            rays=[Ray(camera=c, origin=o, direction=d) for c, o, d in estimate.rays]))
 
     def _execute(self, proposal: Proposal) -> tuple[CycleRecord, bool, str]:
         ep = self.ep
@@ -123,7 +130,7 @@ class Attempt:
         try:
             outcome = ep.controller.execute(proposal.command, cancel, self._on_action)
         except SafetyViolation as err:
-            ep.log.emit("proposal_rejected", cycle=ep.cycles, error=str(err))
+            ep.log.emit(ProposalRejectedPayload(cycle=ep.cycles, error=str(err)))
             return CycleRecord(ep.cycles, proposal.assessment, "", "", error=str(err)), True, ""
         finally:
             ep.operator.set_active(None)
@@ -138,13 +145,13 @@ class Attempt:
     def _on_action(self, phase: str, index: int, description: str, outcome: ActionOutcome | None) -> None:
         ep = self.ep
         if phase == "start":
-            ep.log.emit("action_start", cycle=ep.cycles, index=index, action=description)
+            ep.log.emit(ActionStartPayload(cycle=ep.cycles, index=index, action=description))
             return
         assert outcome is not None
-        ep.log.emit("action_end", cycle=ep.cycles, index=index, action=description, status=outcome.status,
-                    moved_mm=list(outcome.moved_mm), rotated_deg=outcome.rotated_deg,
-                    gripper_width_mm=outcome.gripper_width_mm, holding=outcome.holding,
-                    duration_s=outcome.duration_s, message=outcome.message)
+        ep.log.emit(ActionEndPayload(cycle=ep.cycles, index=index, action=description, status=outcome.status,
+                                     moved_mm=outcome.moved_mm, rotated_deg=outcome.rotated_deg,
+                                     gripper_width_mm=outcome.gripper_width_mm, holding=outcome.holding,
+                                     duration_s=outcome.duration_s, message=outcome.message))
         if self.monitor:
             self.monitor.motion_step(f"{description}: {outcome.status}, gripper {outcome.gripper_width_mm:.0f} mm"
                                      + (", holding" if outcome.holding else ""))

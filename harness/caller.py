@@ -8,7 +8,7 @@ from typing import TypeVar
 from pydantic import BaseModel
 
 from harness.errors import VLMError
-from harness.events import EventLog
+from harness.events import EventLog, VLMCallPayload
 from harness.vlm.protocol import VLM, VLMRequest, VLMResult
 
 T = TypeVar("T", bound=BaseModel)
@@ -37,12 +37,12 @@ class RoleCaller:
         except VLMError as err:
             with self._lock:
                 self.failures += 1
-            self.log.emit("vlm_call", role=request.role, backend=backend.name, oracle=backend.is_oracle,
-                          ok=False, error=str(err))
+            self.log.emit(VLMCallPayload(role=request.role, backend=backend.name, oracle=backend.is_oracle,
+                                         ok=False, error=str(err)))
             raise
-        self.log.emit(
-            "vlm_call", role=request.role, backend=result.backend, model=result.model, oracle=backend.is_oracle,
+        self.log.emit(VLMCallPayload(
+            role=request.role, backend=result.backend, model=result.model, oracle=backend.is_oracle,
             ok=True, latency_s=round(result.latency_s, 4), prompt_tokens=result.prompt_tokens,
             completion_tokens=result.completion_tokens, attempts=result.attempts, raw_text=result.raw_text,
-        )
+        ))
         return result

@@ -19,7 +19,21 @@ from harness.caller import RoleCaller
 from harness.config import EpisodeConfig
 from harness.controller import Controller
 from harness.errors import VLMError
-from harness.events import EventLog, EventSink
+from harness.events import (
+    EpisodeEndPayload,
+    EpisodeStartPayload,
+    EventLog,
+    EventSink,
+    FramePayload,
+    OperatorCommandPayload,
+    PlannedSubgoal,
+    PlanPayload,
+    PromptChangePayload,
+    SubgoalEndPayload,
+    SubgoalStartPayload,
+    VerdictPayload,
+    VerdictSource,
+)
 from harness.memory_writer import MemoryWriter
 from harness.monitor import AttemptMonitor
 from harness.operator import OperatorChannel
@@ -96,8 +110,8 @@ class Episode:
     # ---- public -----------------------------------------------------------------------
     def run(self) -> EpisodeResult:
         self._t0 = time.monotonic()
-        self.log.emit("episode_start", instruction=self.instruction, backend=self.backend.name,
-                      oracle=self.backend.is_oracle, config=self.config.model_dump(mode="json"), robot=self.robot.name)
+        self.log.emit(EpisodeStartPayload(instruction=self.instruction, backend=self.backend.name,
+                                          oracle=self.backend.is_oracle, config=self.config, robot=self.robot.name))
         self._describe_scene()
         status: EndStatus = "finished"
         failure: FailureReason | None = None
@@ -117,7 +131,7 @@ class Episode:
             subgoals_done=self.done_count, subgoals_total=len(self.plan), replans=self.replans,
             backend=self.backend.name, oracle=self.backend.is_oracle,
         )
-        self.log.emit("episode_end", **result.model_dump(mode="json"))
+        self.log.emit(EpisodeEndPayload.of(result))
         self.log.close()
         return result
 
@@ -126,10 +140,10 @@ class Episode:
         `scene_poses()` methods) do so once, so viewers can draw without the embodiment."""
         describe = getattr(self.robot, "describe_scene", None)
         if callable(describe):
-            self.log.emit("scene_description", **describe())
+            self.log.emit(describe())
         poses = getattr(self.robot, "scene_poses", None)
         if callable(poses):
-            self.log.emit("scene_poses", **poses())
+            self.log.emit(poses())
 
     # ---- plan level -------------------------------------------------------------------
     def _run_plan(self) -> None:
@@ -154,7 +168,7 @@ class Episode:
             return
         verdict = self.call(verifier_request(self.instruction, None, None, self.observe(), "all subgoals done",
                                              self.evidence))
-        self.log.emit("verdict", scope="task", success=verdict.success, reason=verdict.reason, source="model")
+        self.log.emit(VerdictPayload(scope="task", success=verdict.success, reason=verdict.reason, source="model"))
         if not verdict.success:
             self._maybe_replan("task_check_failed", f"the task-level check failed: {verdict.reason}")
 
@@ -163,7 +177,7 @@ class Episode:
             plan = [Subgoal(description=self.instruction, target="", success_criterion=f"the task is done: {self.instruction}")]
         else:
             plan = self.call(planner_request(self.instruction, obs)).subgoals
-        self.log.emit("plan", subgoals=[s.model_dump() for s in plan], replan=False, instruction=self.instruction)
+        self.log.emit(PlanPayload(subgoals=_planned(plan), replan=False, instruction=self.instruction))
         self.progress(f"plan: {' -> '.join(s.description for s in plan)}")
         return list(plan)
 
@@ -183,8 +197,8 @@ class Episode:
         new = self.call(replanner_request(self.instruction, finished, remaining, reason, self.observe(),
                                           self.memory.latest(), self.evidence, previous_instruction)).subgoals
         self.plan = finished + list(new)
-        self.log.emit("plan", subgoals=[s.model_dump() for s in self.plan], replan=True, reason=reason,
-                      kept=len(finished), instruction=self.instruction)
+        self.log.emit(PlanPayload(subgoals=_planned(self.plan), replan=True, reason=reason, kept=len(finished),
+                                  instruction=self.instruction))
         self.progress(f"replan ({reason}): {' -> '.join(s.description for s in new)}")
 
     def _apply_prompt_change(self) -> None:
@@ -192,7 +206,7 @@ class Episode:
         if change is None:
             return
         old, self.instruction = self.instruction, change.instruction
-        self.log.emit("prompt_change", old=old, new=self.instruction)
+        self.log.emit(PromptChangePayload(old=old, new=self.instruction))
         self.progress(f"instruction changed: {old!r} -> {self.instruction!r}")
         self.evidence.append(f"the operator changed the instruction from {old!r} to {self.instruction!r}")
         if self.config.ablated("no-planner"):
@@ -205,8 +219,8 @@ class Episode:
     def _run_subgoal(self, subgoal: Subgoal, index: int) -> None:
         budgets = self.config.budgets
         for attempt in range(1, budgets.attempts_per_subgoal + 1):
-            self.log.emit("subgoal_start", index=index, attempt=attempt, description=subgoal.description,
-                          success_criterion=subgoal.success_criterion)
+            self.log.emit(SubgoalStartPayload(index=index, attempt=attempt, description=subgoal.description,
+                                              success_criterion=subgoal.success_criterion))
             monitor = None
             if not self.config.ablated("no-monitor"):
                 monitor = AttemptMonitor(self.caller, self.log, self.observe_for_monitor, self.instruction, subgoal,
@@ -214,13 +228,14 @@ class Episode:
             end = Attempt(episode=self, subgoal=subgoal, index=index, attempt=attempt, monitor=monitor).run()
             self.evidence.extend(end.alerts)
             if end.reason == "prompt_change":
-                self.log.emit("subgoal_end", index=index, attempt=attempt, success=False, reason="instruction changed")
+                self.log.emit(SubgoalEndPayload(index=index, attempt=attempt, success=False,
+                                                reason="instruction changed"))
                 self._apply_prompt_change()
                 raise _SubgoalRestart()
             ok, reason, source = self._assess(subgoal, end)
-            self.log.emit("verdict", scope="subgoal", index=index, attempt=attempt, success=ok, reason=reason,
-                          source=source, attempt_end=end.reason)
-            self.log.emit("subgoal_end", index=index, attempt=attempt, success=ok, reason=reason)
+            self.log.emit(VerdictPayload(scope="subgoal", index=index, attempt=attempt, success=ok, reason=reason,
+                                         source=source, attempt_end=end.reason))
+            self.log.emit(SubgoalEndPayload(index=index, attempt=attempt, success=ok, reason=reason))
             self.evidence.append(f"subgoal {index + 1} attempt {attempt}: {'succeeded' if ok else 'failed'} ({reason})")
             self.progress(f"subgoal {index + 1}/{len(self.plan)} attempt {attempt}: {'ok' if ok else 'failed'} - {reason}")
             self._request_memory()
@@ -231,7 +246,7 @@ class Episode:
         self._maybe_replan("attempts_exhausted", f"subgoal '{subgoal.description}' failed "
                            f"{budgets.attempts_per_subgoal} attempts")
 
-    def _assess(self, subgoal: Subgoal, end: AttemptEnd) -> tuple[bool, str, str]:
+    def _assess(self, subgoal: Subgoal, end: AttemptEnd) -> tuple[bool, str, VerdictSource]:
         measured = measured_verdict(subgoal, end.before.state, end.now.state)
         if measured is not None and not measured.success:
             return False, measured.reason, "measured"
@@ -250,7 +265,7 @@ class Episode:
         self.memory.request(new, [s.description for s in self.plan], self.instruction)
 
     def _on_operator_command(self, kind: str, text: str) -> None:
-        self.log.emit("operator_command", command=kind, text=text)
+        self.log.emit(OperatorCommandPayload(command=kind, text=text))
 
     # ---- plumbing used by Attempt ----------------------------------------------------
     def memory_note(self) -> str:
@@ -289,7 +304,7 @@ class Episode:
                 return
             self._last_emitted = obs
         for name in obs.frames:
-            event = self.log.emit("frame", camera=name, t_sim_frame=obs.frames[name].t_sim)
+            event = self.log.emit(FramePayload(camera=name, t_sim_frame=obs.frames[name].t_sim))
             self.frame_sink(event.seq, name, obs)
 
     def check_operator(self) -> None:
@@ -307,6 +322,11 @@ class Episode:
 
     def fail(self, status: EndStatus, failure: FailureReason, detail: str) -> NoReturn:
         raise EpisodeEnd(status, failure, detail)
+
+
+def _planned(plan: list[Subgoal]) -> list[PlannedSubgoal]:
+    return [PlannedSubgoal(description=s.description, target=s.target, success_criterion=s.success_criterion,
+                           expects_holding=s.expects_holding) for s in plan]
 
 
 class _SubgoalRestart(_Replan):

@@ -11,7 +11,7 @@ import threading
 
 from harness.caller import RoleCaller
 from harness.errors import HarnessError
-from harness.events import EventLog
+from harness.events import EventLog, MemoryNotePayload
 from harness.roles.memory import memory_request
 
 
@@ -73,7 +73,7 @@ class MemoryWriter:
         try:
             note = self._caller.call(memory_request(instruction, plan, last, lines)).value
         except HarnessError as err:  # recorded as data; the next request retries
-            self._log.emit("memory_note", ok=False, error=str(err), covered=upto)
+            self._log.emit(MemoryNotePayload(ok=False, error=str(err), covered=upto))
             with self._lock:
                 self._covered = upto  # do not spin on a failing backend; the next request retries
             return
@@ -82,4 +82,5 @@ class MemoryWriter:
                 return  # the episode has ended: a note finished after that is not part of it
             self._note, self._covered = note.note, upto
             self.writes += 1
-        self._log.emit("memory_note", ok=True, note=note.note, facts=note.facts, covered=upto, lines=len(lines))
+        self._log.emit(MemoryNotePayload(ok=True, note=note.note, facts=list(note.facts), covered=upto,
+                                         lines=len(lines)))

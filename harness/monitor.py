@@ -15,7 +15,7 @@ from dataclasses import dataclass
 
 from harness.caller import RoleCaller
 from harness.errors import HarnessError
-from harness.events import EventLog
+from harness.events import AlertPayload, EventLog
 from harness.robot import CancelToken
 from harness.roles.base import RoleSpec
 from harness.roles.monitor import MOTION_SUPERVISOR, SCENE_MONITOR, MonitorReport, monitor_request
@@ -116,13 +116,13 @@ class AttemptMonitor:
             report = self._caller.call(request).value
         except HarnessError as err:  # a failed model call or a closed embodiment: recorded, never raised
             if self.active:
-                self._log.emit("alert", role=spec.name, level="info", category="other", attempt=self.key,
-                               message=f"monitor call failed: {err}", discarded=False)
+                self._log.emit(AlertPayload(role=spec.name, level="info", category="other", attempt_key=self.key,
+                                            message=f"monitor call failed: {err}", discarded=False))
             return
         if not self.active:
             if not self._log.closed:  # recorded as discarded, unless the episode itself has ended
-                self._log.emit("alert", role=spec.name, level=report.level, category=report.category,
-                               attempt=self.key, message=report.message, discarded=True)
+                self._log.emit(AlertPayload(role=spec.name, level=report.level, category=report.category,
+                                            attempt_key=self.key, message=report.message, discarded=True))
             return
         if report.level == "none":
             return
@@ -132,7 +132,7 @@ class AttemptMonitor:
             token = self._batch
             if report.level == "stop" and self.stop_alert is None:
                 self.stop_alert = alert
-        self._log.emit("alert", role=spec.name, level=report.level, category=report.category, attempt=self.key,
-                       message=report.message, discarded=False)
+        self._log.emit(AlertPayload(role=spec.name, level=report.level, category=report.category,
+                                    attempt_key=self.key, message=report.message, discarded=False))
         if report.level == "stop" and token is not None:
             token.cancel(f"monitor STOP: {report.message}")

@@ -2,7 +2,9 @@
 
 Every message is a JSON object with a `type`:
 
-* ``{"type": "event", "event": <Event>}`` - every non-frame record, in `seq` order, never dropped;
+* ``{"type": "event", "event": <Event>}`` - every non-frame record, in `seq` order, never dropped
+  (`harness.events.Event` as JSON: `schema_version`, `episode_id`, `seq`, `t_wall`, `t_sim`,
+  `kind`, and `payload`, an object whose fields the kind's payload model defines);
 * ``{"type": "frame", "episode_id", "seq", "camera", "t_sim", "t_wall", "jpeg_b64"}`` - a camera
   image for the `frame` event `seq`; a slow client gets only the latest per camera;
 * ``{"type": "status", "episode_id", "status", "success", "failure", "failure_detail"}`` - episode
@@ -17,13 +19,15 @@ import base64
 import json
 from typing import Any
 
+from harness.events import Event
+
 from harness.status import TERMINAL_STATUSES
 
 TERMINAL = TERMINAL_STATUSES
 
 
-def event_message(event: dict[str, Any]) -> dict[str, Any]:
-    return {"type": "event", "seq": event["seq"], "text": json.dumps({"type": "event", "event": event})}
+def event_message(event: Event) -> dict[str, Any]:
+    return {"type": "event", "seq": event.seq, "text": json.dumps({"type": "event", "event": event.record()})}
 
 
 def frame_message(episode_id: str, frame: dict[str, Any]) -> dict[str, Any]:

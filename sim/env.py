@@ -12,7 +12,7 @@ from typing import Any
 from harness.config import EpisodeConfig
 from harness.controller import Controller
 from harness.episode import Episode, FrameSink
-from harness.events import EventSink
+from harness.events import BodyPose, EventSink, InterventionPayload, ScenePosesPayload
 from harness.geometry import rpy_to_matrix
 from harness.operator import OperatorChannel
 from harness.robot import CancelToken, WaitStep
@@ -95,8 +95,8 @@ class TaskEnv:
                           sim_clock=self.robot.sim_time, per_role=per_role, monitor_period_s=monitor_period_s)
         tracker = make_tracker(self.task, self.seed, on_fire=lambda fired: self._on_fire(fired, episode, operator))
         operator.on_command(self._on_operator_command)
-        def emit_poses(bodies: dict[str, object]) -> None:
-            episode.log.emit("scene_poses", bodies=bodies)
+        def emit_poses(bodies: dict[str, BodyPose]) -> None:
+            episode.log.emit(ScenePosesPayload(bodies=bodies))
 
         streamer = self.robot.pose_streamer(emit_poses)
         for hook in (tracker.control_hook, streamer):
@@ -136,8 +136,8 @@ class TaskEnv:
     # ---- environment side of interventions and prompt changes --------------------------
     def _on_fire(self, fired: Fired, episode: Episode, operator: OperatorChannel) -> None:
         """Runs on the sim thread when a task intervention fires."""
-        episode.log.emit("intervention", description=fired.describe(), trigger=fired.trigger, count=fired.count,
-                         effect=type(fired.effect).__name__)
+        episode.log.emit(InterventionPayload(description=fired.describe(), trigger=fired.trigger, count=fired.count,
+                                             effect=type(fired.effect).__name__))
         if isinstance(fired.effect, ReplaceInstruction):
             e = fired.effect
             self.goal = Goal(e.instruction, e.target, e.receiver, e.relation)

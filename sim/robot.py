@@ -9,12 +9,16 @@ while idle, and steps are paced to wall-clock time).
 Control hooks (`add_control_hook`) run on the stepping thread after every control period that
 advances physics: each 50 ms step of a running RobotStep, and each idle tick in realtime mode
 (never while idle in paused mode, where the world is frozen). While a step runs, the thread also
-re-renders the cameras into the `latest_observation()` slot when its `FramePublisher`
-(`sim/publisher.py`: `publish_hz`, `publish_demand_s`) says a frame is due.
+re-renders the cameras into the `latest_observation()` slot, at most at `publish_hz` (sim time)
+and only once the previous frame has been read (readers pull frames; with `publish_demand_s`
+None it renders at publish_hz regardless), and once more when a step ends while someone has read
+within the last `publish_demand_s` wall seconds, so the slot then shows where the step left the
+scene. Three 320x240 renders cost ~28 ms: rendering for nobody would slow paused batch runs ~2.5x.
 """
 
 from __future__ import annotations
 
+import math
 import queue
 import threading
 import time
@@ -25,6 +29,7 @@ from typing import Literal, TypeVar
 import numpy as np
 from numpy.typing import NDArray
 
+from harness.events import BodyPose, SceneDescriptionPayload, ScenePosesPayload
 from harness.robot import ActionOutcome, CancelToken, RobotStep
 from harness.state import CameraFrame, CameraModel, Observation, RobotState
 from sim import scene_stream
@@ -32,7 +37,6 @@ from sim.armsim import CONTROL_DT, ArmSim, ControlHookError
 from sim.cameras import CAMERA_NAMES, DEFAULT_SIZE, camera_model
 from sim.errors import SimClosed, UnknownObject
 from sim.motion import MotionExecutor, SpeedLimits
-from sim.publisher import FramePublisher
 from sim.scene import Placement, Scene, build_scene
 from sim.world import WorldSnapshot, build_snapshot, set_object_pose
 
@@ -61,7 +65,13 @@ class SimRobot:
     ) -> None:
         if clock not in ("paused", "realtime"):
             raise ValueError(f"clock must be 'paused' or 'realtime', not {clock!r}")
-        self.publisher = FramePublisher(publish_hz, publish_demand_s)
+        if not publish_hz >= 0.0:
+            raise ValueError(f"publish_hz must be >= 0 (0 disables publishing during motion), not {publish_hz!r}")
+        self.publish_hz = float(publish_hz)
+        self.publish_demand_s = publish_demand_s
+        self._read_at = -math.inf  # wall (monotonic) time of the last latest_observation()/observe_latest()
+        self._unread = False  # the published observation has not been read since it was rendered
+        self._published = 0
         self.name = name
         self.clock: Clock = clock
         self.scene = scene if isinstance(scene, Scene) else build_scene(list(scene))
@@ -82,6 +92,7 @@ class SimRobot:
         self._hook_errors: list[ControlHookError] = []
         self._idle_fault: ControlHookError | None = None  # a hook failed while idle: the next step reports it
         self._executing = False  # stepping-thread only
+        self._last_render_t = -1e9  # sim time of the last render (stepping-thread only)
         ready: Future[None] = Future()
         self._thread = threading.Thread(target=self._main, args=(ready,), name=f"{name}-sim", daemon=True)
         self._thread.start()
@@ -162,13 +173,21 @@ class SimRobot:
                     self._hook_errors.append(failure)
                 break
         self._publish()
-        if self._executing and self.publisher.due_during_step(float(sim.data.time)):
+        due = self.publish_hz > 0.0 and float(sim.data.time) - self._last_render_t >= 1.0 / self.publish_hz - 1e-6
+        # Pulled, not pushed: a new frame only once the last one has been read (at most publish_hz).
+        pulled = self.publish_demand_s is None or not self._unread
+        if self._executing and due and pulled and self._watched():
             self._publish_frame()
         if failure is not None:
             raise failure
 
+    def _watched(self) -> bool:
+        """Someone reads the published slot: always with no demand window, else a recent read."""
+        return self.publish_demand_s is None or time.monotonic() - self._read_at <= self.publish_demand_s
+
     def _publish_frame(self) -> None:
-        self._render(self._sim, mark=False, background=True)
+        self._render(self._sim, mark=False)
+        self._published += 1
 
     def _run_step(self, step: RobotStep, cancel: CancelToken) -> ActionOutcome:
         if self._idle_fault is not None:
@@ -184,8 +203,9 @@ class SimRobot:
             self._publish_step_end()
 
     def _publish_step_end(self) -> None:
-        """Publish the scene as the step left it, when the publisher says so (see `FramePublisher`)."""
-        if self.publisher.due_at_step_end(float(self._sim.data.time)):
+        """Publish the scene as the step left it (for readers, and only if there are any), so a
+        Monitor checking after a motion step sees its end, not a frame from part-way through."""
+        if self.publish_hz > 0.0 and self._watched() and float(self._sim.data.time) > self._last_render_t + 1e-9:
             self._publish_frame()
 
     def _fail_pending(self) -> None:
@@ -197,7 +217,7 @@ class SimRobot:
             if job is not None:
                 job[1].set_exception(SimClosed(f"{self.name}: simulation thread stopped"))
 
-    def _render(self, sim: ArmSim, mark: bool = True, background: bool = False) -> Observation:
+    def _render(self, sim: ArmSim, mark: bool = True) -> Observation:
         """Render every camera and publish the observation; `mark` resets the moved/rotated
         baseline of RobotState (observe() does; background publishing does not)."""
         t_sim, t_wall = float(sim.data.time), time.time()
@@ -212,10 +232,10 @@ class SimRobot:
         state = sim.robot_state()
         if mark:
             sim.mark_observed()
+        self._last_render_t = t_sim
         obs = Observation(frames=frames, state=state, t_wall=t_wall, t_sim=t_sim)
         with self._lock:
-            self._obs, self._cams = obs, cams
-            self.publisher.rendered(t_sim, background)
+            self._obs, self._cams, self._unread = obs, cams, True
         return obs
 
     # ---- public API --------------------------------------------------------------------------
@@ -236,8 +256,9 @@ class SimRobot:
         """The last published observation, without rendering (for monitors and dashboards).
         While a step runs it is at most 1/publish_hz s (sim time) old once readers keep asking
         (see `publish_demand_s`; the first read after a quiet spell may be older)."""
+        self._read_at = time.monotonic()
         with self._lock:
-            self.publisher.read()
+            self._unread = False
             return self._obs
 
     def observe_latest(self, max_age_s: float) -> Observation:
@@ -245,9 +266,10 @@ class SimRobot:
         fresh render (which waits for a running step to finish). Unlike observe(), it never
         resets the moved/rotated baseline of RobotState: watching does not change what the
         Executor's next observe() reports as its motion."""
+        self._read_at = time.monotonic()
         with self._lock:
             obs, now = self._obs, self._t_sim
-            self.publisher.read()
+            self._unread = False
         if obs is not None and now - obs.t_sim <= max_age_s:
             return obs
         return self.run_on_sim_thread(lambda sim: self._render(sim, mark=False))
@@ -255,7 +277,7 @@ class SimRobot:
     @property
     def published_frames(self) -> int:
         """How many observations the stepping thread rendered in the background so far."""
-        return self.publisher.background_frames
+        return self._published
 
     def add_control_hook(self, fn: ControlHook) -> None:
         """Run `fn(sim)` on the stepping thread after every control period (50 ms) that advances
@@ -308,15 +330,17 @@ class SimRobot:
         -2: robot, -3: table), at the observation image size. Privileged (oracle/tasks)."""
         return self.run_on_sim_thread(lambda sim: (sim.segmentation(camera, self.image_size), sim.item_names))
 
-    def describe_scene(self) -> dict[str, object]:
-        """Geometry and cameras for viewers (the `scene_description` event payload)."""
+    def describe_scene(self) -> SceneDescriptionPayload:
+        """Geometry and cameras for viewers (the `scene_description` event)."""
         return self.run_on_sim_thread(lambda sim: scene_stream.describe(sim, self.image_size))
 
-    def scene_poses(self) -> dict[str, object]:
-        """World poses of every movable body and the tool (the `scene_poses` event payload)."""
-        return self.run_on_sim_thread(lambda sim: {"bodies": scene_stream.poses(sim, scene_stream.moving_bodies(sim))})
+    def scene_poses(self) -> ScenePosesPayload:
+        """World poses of every movable body and the tool (the `scene_poses` event)."""
+        return self.run_on_sim_thread(
+            lambda sim: ScenePosesPayload(bodies=scene_stream.poses(sim, scene_stream.moving_bodies(sim))))
 
-    def pose_streamer(self, emit: Callable[[dict[str, object]], None], period_s: float = 0.1) -> Callable[[ArmSim], None]:
+    def pose_streamer(self, emit: Callable[[dict[str, BodyPose]], None],
+                      period_s: float = 0.1) -> Callable[[ArmSim], None]:
         """A control hook that calls `emit(bodies)` every `period_s` of sim time while anything moves."""
         bodies = self.run_on_sim_thread(scene_stream.moving_bodies)
         return scene_stream.PoseStreamer(bodies, emit, period_s)

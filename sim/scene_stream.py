@@ -8,17 +8,19 @@ Units: millimetres, wxyz quaternions, robot base frame.
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING, Any
+from collections.abc import Callable
+from typing import TYPE_CHECKING
 
 import mujoco
 import numpy as np
 
+from harness.events import BodyPose, GeomType, SceneBody, SceneCamera, SceneDescriptionPayload, SceneGeom
 from sim.cameras import CAMERA_NAMES, camera_model
 
 if TYPE_CHECKING:
     from sim.armsim import ArmSim
 
-_GEOM_TYPES = {
+_GEOM_TYPES: dict[int, GeomType] = {
     int(mujoco.mjtGeom.mjGEOM_PLANE): "plane",
     int(mujoco.mjtGeom.mjGEOM_SPHERE): "sphere",
     int(mujoco.mjtGeom.mjGEOM_CAPSULE): "capsule",
@@ -31,31 +33,36 @@ def _body_name(m: mujoco.MjModel, b: int) -> str:
     return m.body(b).name or ("world" if b == 0 else f"body{b}")
 
 
-def describe(sim: ArmSim, image_size: tuple[int, int]) -> dict[str, Any]:
+def _mm(values: np.ndarray, digits: int) -> tuple[float, float, float]:
+    return (round(float(values[0]) * 1000.0, digits), round(float(values[1]) * 1000.0, digits),
+            round(float(values[2]) * 1000.0, digits))
+
+
+def _quat(values: np.ndarray, digits: int) -> tuple[float, float, float, float]:
+    return (round(float(values[0]), digits), round(float(values[1]), digits), round(float(values[2]), digits),
+            round(float(values[3]), digits))
+
+
+def describe(sim: ArmSim, image_size: tuple[int, int]) -> SceneDescriptionPayload:
     """Bodies (with visible geoms) and camera models. Runs on the sim thread."""
     m, d = sim.model, sim.data
-    bodies: dict[int, list[dict[str, Any]]] = {}
+    bodies: dict[int, list[SceneGeom]] = {}
     for g in range(m.ngeom):
         kind = _GEOM_TYPES.get(int(m.geom_type[g]))
         if kind is None or m.geom_rgba[g][3] <= 0.0 or int(m.geom_group[g]) >= 3:
             continue
-        bodies.setdefault(int(m.geom_bodyid[g]), []).append({
-            "type": kind,
-            "size_mm": [round(float(v) * 1000.0, 3) for v in m.geom_size[g]],
-            "pos_mm": [round(float(v) * 1000.0, 3) for v in m.geom_pos[g]],
-            "quat_wxyz": [round(float(v), 6) for v in m.geom_quat[g]],
-            "rgba": [round(float(v), 3) for v in m.geom_rgba[g]],
-        })
+        bodies.setdefault(int(m.geom_bodyid[g]), []).append(SceneGeom(
+            type=kind, size_mm=_mm(m.geom_size[g], 3), pos_mm=_mm(m.geom_pos[g], 3),
+            quat_wxyz=_quat(m.geom_quat[g], 6), rgba=_quat(m.geom_rgba[g], 3)))
     cams = []
     for name in CAMERA_NAMES:
         cm = camera_model(m, d, name, image_size)
-        cams.append({"name": cm.name, "width": cm.width, "height": cm.height, "fx": cm.fx, "fy": cm.fy, "cx": cm.cx,
-                     "cy": cm.cy, "pose": np.round(cm.pose, 4).tolist(), "mounted": cm.mounted})
-    return {
-        "bodies": [{"name": _body_name(m, b), "geoms": geoms} for b, geoms in sorted(bodies.items())],
-        "cameras": cams,
-        "units": "mm",
-    }
+        cams.append(SceneCamera.model_validate({
+            "name": cm.name, "width": cm.width, "height": cm.height, "fx": cm.fx, "fy": cm.fy, "cx": cm.cx,
+            "cy": cm.cy, "pose": np.round(cm.pose, 4).tolist(), "mounted": cm.mounted}))
+    return SceneDescriptionPayload(
+        bodies=[SceneBody(name=_body_name(m, b), geoms=geoms) for b, geoms in sorted(bodies.items())],
+        cameras=cams)
 
 
 def moving_bodies(sim: ArmSim) -> list[int]:
@@ -75,24 +82,24 @@ def moving_bodies(sim: ArmSim) -> list[int]:
     return out
 
 
-def poses(sim: ArmSim, bodies: list[int]) -> dict[str, Any]:
+def poses(sim: ArmSim, bodies: list[int]) -> dict[str, BodyPose]:
     """World poses of `bodies` plus the tool point. Runs on the sim thread."""
     m, d = sim.model, sim.data
-    out: dict[str, Any] = {}
+    out: dict[str, BodyPose] = {}
     for b in bodies:
-        out[_body_name(m, b)] = {"pos_mm": [round(float(v) * 1000.0, 2) for v in d.xpos[b]],
-                                 "quat_wxyz": [round(float(v), 5) for v in d.xquat[b]]}
+        out[_body_name(m, b)] = BodyPose(pos_mm=_mm(d.xpos[b], 2), quat_wxyz=_quat(d.xquat[b], 5))
     pos, mat = sim.tcp()
     quat = np.zeros(4)
     mujoco.mju_mat2Quat(quat, mat.reshape(-1))
-    out["tcp"] = {"pos_mm": [round(float(v) * 1000.0, 2) for v in pos], "quat_wxyz": [round(float(v), 5) for v in quat]}
+    out["tcp"] = BodyPose(pos_mm=_mm(pos, 2), quat_wxyz=_quat(quat, 5))
     return out
 
 
 class PoseStreamer:
     """A control hook that emits body poses every `period_s` of sim time (default 10 Hz)."""
 
-    def __init__(self, sim_bodies: list[int], emit: Any, period_s: float = 0.1) -> None:
+    def __init__(self, sim_bodies: list[int], emit: Callable[[dict[str, BodyPose]], None],
+                 period_s: float = 0.1) -> None:
         self._bodies, self._emit, self._period = sim_bodies, emit, period_s
         self._next = -1.0
 

@@ -2,18 +2,14 @@
 
 from __future__ import annotations
 
-from typing import Literal
-
 from pydantic import BaseModel, ConfigDict
 
+from harness.alerts import AlertCategory, AlertLevel
 from harness.roles.base import RoleSpec, observation_images
 from harness.roles.inputs import MonitorInput
 from harness.roles.planner import Subgoal
 from harness.state import Observation
 from harness.vlm.protocol import VLMRequest
-
-AlertLevel = Literal["none", "info", "stop"]
-AlertCategory = Literal["none", "wrong_target", "dropped_object", "scene_changed", "collision", "off_track", "other"]
 
 
 class MonitorReport(BaseModel):

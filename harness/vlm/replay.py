@@ -18,22 +18,31 @@ from typing import Any
 from pydantic import ValidationError
 
 from harness.errors import VLMError
+from harness.events import Event, VLMCallPayload, parse_event
 from harness.vlm.jsonparse import JSONExtractionError, extract_json_object
 from harness.vlm.protocol import T, VLMRequest, VLMResult
 from harness.vlm.recording import request_hash
 
 
-def records_from_events(events: Iterable[Mapping[str, Any]]) -> list[dict[str, Any]]:
-    """Replay records from an episode's event log: every successful `vlm_call` event carries
-    the role, the model's raw answer text and whether it came from the oracle."""
+def records_from_events(events: Iterable[Event | Mapping[str, Any]]) -> list[dict[str, Any]]:
+    """Replay records from an episode's event log (typed events or their JSON records, of any
+    schema version): every successful `vlm_call` event carries the role, the model's raw answer
+    text and whether it came from the oracle."""
     out: list[dict[str, Any]] = []
     for e in events:
-        if e.get("kind") != "vlm_call":
+        if isinstance(e, Event):
+            event = e
+        elif e.get("kind") != "vlm_call":
             continue
-        p = e.get("payload") or {}
-        if p.get("ok") and isinstance(p.get("raw_text"), str):
-            out.append({"role": p["role"], "raw_text": p["raw_text"], "oracle": bool(p.get("oracle")),
-                        "model": p.get("model"), "backend": p.get("backend")})
+        else:
+            try:
+                event = parse_event(e)
+            except ValueError as exc:  # pydantic's ValidationError and EventSchemaError
+                raise VLMError(f"unreadable vlm_call event (seq {e.get('seq')}): {exc}") from None
+        p = event.payload
+        if isinstance(p, VLMCallPayload) and p.ok and p.raw_text is not None:
+            out.append({"role": p.role, "raw_text": p.raw_text, "oracle": p.oracle, "model": p.model,
+                        "backend": p.backend})
     return out
 
 

@@ -50,7 +50,7 @@ class ServiceControl:
         return None if row is None else self.svc.episode_out(row).model_dump(mode="json")
 
     def events(self, episode_id: str, since: int = 0, limit: int = 1000) -> list[dict[str, Any]]:
-        return [_event(r) for r in self.svc.store.events(episode_id, since, limit)]
+        return [e.record() for e in self.svc.store.events(episode_id, since, limit)]
 
     def frame(self, episode_id: str, seq: int, camera: str) -> bytes | None:
         row = self.svc.store.frame(episode_id, seq, camera)
@@ -105,7 +105,7 @@ class ServiceControl:
             while True:
                 rows = await run_in_threadpool(self.svc.store.events, episode_id, next_seq, 1000)
                 for r in rows:
-                    deliver({"type": "event", "event": _event(r)})
+                    deliver({"type": "event", "event": r.record()})
                     next_seq = r.seq + 1
                 if len(rows) < 1000:
                     break
@@ -134,7 +134,3 @@ class ServiceControl:
         finally:
             self.svc.bus.unsubscribe(sub)
 
-
-def _event(r: Any) -> dict[str, Any]:
-    return {"episode_id": r.episode_id, "seq": r.seq, "t_wall": r.t_wall, "t_sim": r.t_sim, "kind": r.kind,
-            "payload": r.payload}

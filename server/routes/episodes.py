@@ -51,10 +51,7 @@ def episode_events(svc: Svc, _: Annotated[Role, Depends(viewer)], episode_id: Ep
     rows = svc.store.events(episode_id, since, limit + 1)
     more = len(rows) > limit
     rows = rows[:limit]
-    events = [{"episode_id": r.episode_id, "seq": r.seq, "t_wall": r.t_wall, "t_sim": r.t_sim, "kind": r.kind,
-               "payload": r.payload} for r in rows]
-    return EventsPage.model_validate({"episode_id": episode_id, "events": events, "more": more,
-                                      "next_since": rows[-1].seq + 1 if rows else since})
+    return EventsPage(episode_id=episode_id, events=rows, more=more, next_since=rows[-1].seq + 1 if rows else since)
 
 
 @router.get("/{episode_id}/frames/{seq}", response_class=Response, responses={

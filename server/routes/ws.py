@@ -85,9 +85,7 @@ class _Stream:
         while True:
             rows = await run_in_threadpool(self.svc.store.events, self.episode_id, self.next_seq, REPLAY_PAGE)
             for r in rows:
-                event = {"episode_id": r.episode_id, "seq": r.seq, "t_wall": r.t_wall, "t_sim": r.t_sim,
-                         "kind": r.kind, "payload": r.payload}
-                await self.ws.send_text(json.dumps({"type": "event", "event": event}))
+                await self.ws.send_text(json.dumps({"type": "event", "event": r.record()}))
                 self.next_seq = r.seq + 1
             if len(rows) < REPLAY_PAGE:
                 return

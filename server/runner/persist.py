@@ -8,6 +8,7 @@ import threading
 from collections.abc import Callable
 from typing import Any
 
+from harness.events import Event, parse_event
 from server import wire
 from server.store import Store
 
@@ -49,7 +50,7 @@ class Persister:
                 return
 
     def _handle(self, batch: list[tuple[str, str, Any]]) -> None:
-        events: list[dict[str, Any]] = []
+        events: list[Event] = []
         out: dict[str, list[dict[str, Any]]] = {}
 
         def flush() -> None:
@@ -63,8 +64,9 @@ class Persister:
 
         for ep_id, kind, data in batch:
             if kind == "event":
-                events.append({k: data[k] for k in ("episode_id", "seq", "kind", "t_wall", "t_sim", "payload")})
-                out.setdefault(ep_id, []).append(wire.event_message(data))
+                event = parse_event(data)
+                events.append(event)
+                out.setdefault(ep_id, []).append(wire.event_message(event))
             elif kind == "frame":
                 self._frame(ep_id, data)
                 out.setdefault(ep_id, []).append(wire.frame_message(ep_id, data))

@@ -73,6 +73,7 @@ class EventRow(Base):
     kind: Mapped[str] = mapped_column(String(32), nullable=False)
     t_wall: Mapped[float] = mapped_column(Float, nullable=False)
     t_sim: Mapped[float] = mapped_column(Float, nullable=False)
+    schema_version: Mapped[int] = mapped_column(Integer, nullable=False, server_default="1")
     payload: Mapped[dict[str, Any]] = mapped_column(JSON, nullable=False)
 
 

@@ -11,6 +11,7 @@ from sqlalchemy import Engine, func, insert, select, update
 from sqlalchemy.exc import IntegrityError
 from sqlalchemy.orm import Session, sessionmaker
 
+from harness.events import Event, parse_event
 from harness.status import TERMINAL_STATUSES
 from server.store.models import EpisodeRow, EventRow, FrameRow, JobRow
 
@@ -219,23 +220,28 @@ class Store:
                                                        EpisodeRow.status == "queued")) or 0
 
     # ---- events and frames --------------------------------------------------------------
-    def add_events(self, events: Sequence[dict[str, Any]]) -> None:
+    def add_events(self, events: Sequence[Event]) -> None:
         if not events:
             return
         last: dict[str, int] = {}
         for e in events:
-            last[e["episode_id"]] = max(last.get(e["episode_id"], -1), e["seq"])
+            last[e.episode_id] = max(last.get(e.episode_id, -1), e.seq)
+        rows = [{"episode_id": e.episode_id, "seq": e.seq, "kind": e.kind, "t_wall": e.t_wall, "t_sim": e.t_sim,
+                 "schema_version": e.schema_version, "payload": e.payload.model_dump(mode="json")} for e in events]
         with self.session() as s, s.begin():
-            s.execute(insert(EventRow), [dict(e) for e in events])
+            s.execute(insert(EventRow), rows)
             for ep_id, seq in last.items():
                 s.execute(update(EpisodeRow).where(EpisodeRow.id == ep_id, EpisodeRow.last_seq < seq)
                           .values(last_seq=seq))
 
-    def events(self, episode_id: str, since: int = 0, limit: int = 1000) -> list[EventRow]:
+    def events(self, episode_id: str, since: int = 0, limit: int = 1000) -> list[Event]:
+        """Stored events with `seq >= since`, in order, typed (rows of an older schema upgraded)."""
         with self.session() as s:
             q = (select(EventRow).where(EventRow.episode_id == episode_id, EventRow.seq >= since)
                  .order_by(EventRow.seq).limit(limit))
-            return list(s.scalars(q))
+            return [parse_event({"schema_version": r.schema_version, "episode_id": r.episode_id, "seq": r.seq,
+                                 "t_wall": r.t_wall, "t_sim": r.t_sim, "kind": r.kind, "payload": r.payload})
+                    for r in s.scalars(q)]
 
     def add_frame(self, episode_id: str, seq: int, camera: str, t_sim: float, jpeg: bytes) -> None:
         with self.session() as s, s.begin():

@@ -12,7 +12,7 @@ from collections.abc import Iterator
 import pytest
 
 from harness.config import Budgets, EpisodeConfig
-from harness.events import Event
+from harness.events import EpisodeEndPayload, Event, ProposalRejectedPayload, VLMCallPayload, payloads
 from harness.vlm import OpenAIClient, OpenAIConfig
 from sim.env import TaskEnv
 from sim.tasks import get_task
@@ -58,10 +58,10 @@ def test_transport_failures_are_retried_and_the_episode_completes(env: TaskEnv) 
     assert summary["status"] == "finished" and summary["failure"] in (None, "predicate_failed")
     assert summary["backend"] == "openai" and summary["oracle"] is False
     assert env.robot.state().tool_pos_mm[1] == pytest.approx(y0 + 30.0, abs=3.0)
-    calls = [e.payload for e in events if e.kind == "vlm_call" and e.payload["role"] != "memory"]
-    assert [c["role"] for c in calls] == ["planner", "executor", "verifier", "verifier"]
-    assert calls[0]["attempts"] == 2 and calls[1]["attempts"] == 3  # 429 + ok; 500 + stall + ok
-    assert all(c["prompt_tokens"] > 0 for c in calls)
+    calls = [c for c in payloads(events, VLMCallPayload) if c.role != "memory"]
+    assert [c.role for c in calls] == ["planner", "executor", "verifier", "verifier"]
+    assert calls[0].attempts == 2 and calls[1].attempts == 3  # 429 + ok; 500 + stall + ok
+    assert all((c.prompt_tokens or 0) > 0 for c in calls)
 
 
 def test_invalid_and_unsafe_answers_never_move_the_robot_and_the_end_is_recorded(env: TaskEnv) -> None:
@@ -84,8 +84,8 @@ def test_invalid_and_unsafe_answers_never_move_the_robot_and_the_end_is_recorded
     assert summary["status"] == "failed" and summary["failure"] == "vlm_error"
     assert "refus" in summary["failure_detail"].lower()
     assert [e.kind for e in events if e.kind in ("action_start", "action_end")] == []
-    rejected = [e.payload["error"] for e in events if e.kind == "proposal_rejected"]
+    rejected = [p.error for p in payloads(events, ProposalRejectedPayload)]
     assert len(rejected) == 1 and "limit per move" in rejected[0]
     assert env.robot.state().joints_deg == pytest.approx(before, abs=1e-6)
-    end = [e for e in events if e.kind == "episode_end"]
-    assert len(end) == 1 and end[0].payload["failure"] == "vlm_error" and events[-1].kind == "episode_end"
+    end = payloads(events, EpisodeEndPayload)
+    assert len(end) == 1 and end[0].failure == "vlm_error" and events[-1].kind == "episode_end"

@@ -12,6 +12,7 @@ from harness.config import Budgets, EpisodeConfig
 from harness.controller import Controller
 from harness.episode import Episode
 from harness.errors import ActionValidationError, SafetyViolation
+from harness.events import ActionStartPayload, ProposalRejectedPayload
 from harness.robot import CancelToken
 from harness.safety import SafetyEnvelope
 from harness.vlm.replay import ReplayVLM
@@ -126,8 +127,8 @@ def test_episode_sends_a_refused_command_back_as_a_correction(robot: SimRobot) -
     backend.call = spy  # type: ignore[method-assign]
     result = episode.run()
     assert result.status == "finished" and result.agent_done and result.failure is None
-    rejected = episode.log.of_kind("proposal_rejected")
-    assert len(rejected) == 1 and "limit per move" in rejected[0].payload["error"]
+    rejected = episode.log.payloads(ProposalRejectedPayload)
+    assert len(rejected) == 1 and "limit per move" in rejected[0].error
     assert "limit per move" in seen[1], "the second executor call must see why the first was refused"
-    starts = episode.log.of_kind("action_start")
-    assert [e.payload["action"] for e in starts] == ["move left 20 mm"], "nothing of the refused batch ran"
+    starts = episode.log.payloads(ActionStartPayload)
+    assert [a.action for a in starts] == ["move left 20 mm"], "nothing of the refused batch ran"

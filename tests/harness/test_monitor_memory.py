@@ -13,7 +13,7 @@ from collections.abc import Iterator
 import pytest
 
 from harness.config import Budgets, EpisodeConfig
-from harness.events import Event
+from harness.events import ActionStartPayload, AlertPayload, Event, ProposalPayload, SubgoalStartPayload, payloads
 from harness.vlm.protocol import VLM, T, VLMRequest, VLMResult
 from harness.vlm.replay import ReplayVLM
 from sim.env import TaskEnv
@@ -71,10 +71,10 @@ def test_monitor_stop_drops_the_queued_placement(env: TaskEnv, schedule: str) ->
                            ablations=frozenset({"no-replan"}))
     env.run_episode(config, backend=script, sinks=[events.append], monitor_period_s=0.05,
                     per_role={r: oracle for r in ("motion_supervisor", "scene_monitor", "memory", "locator")})
-    stops = [e for e in events if e.kind == "alert" and e.payload["level"] == "stop" and not e.payload["discarded"]]
+    stops = [a for a in payloads(events, AlertPayload) if a.level == "stop" and not a.discarded]
     assert stops, "the oracle's motion supervisor must STOP a grasp of the wrong object"
-    assert any("butter" in e.payload["message"] for e in stops)
-    started = [e.payload["action"] for e in events if e.kind == "action_start"]
+    assert any("butter" in a.message for a in stops)
+    started = [a.action for a in payloads(events, ActionStartPayload)]
     assert "gripper open" not in started, "the queued placement must never execute after a STOP"
     assert not env.robot.snapshot().is_inside("butter", "bowl")
 
@@ -89,14 +89,15 @@ def test_late_monitor_answer_from_an_ended_attempt_is_discarded(env: TaskEnv) ->
     summary = env.run_episode(config, backend=env.oracle(), sinks=[events.append], monitor_period_s=0.05,
                               per_role={"motion_supervisor": slow, "scene_monitor": slow, "executor": slow_executor})
     assert summary["success"]
-    starts = [(e.seq, (e.payload["index"], e.payload["attempt"])) for e in events if e.kind == "subgoal_start"]
-    proposals = [(e.seq, (e.payload["index"], e.payload["attempt"])) for e in events if e.kind == "proposal"]
+    starts = [(e.seq, (e.payload.index, e.payload.attempt)) for e in events if isinstance(e.payload, SubgoalStartPayload)]
+    proposals = [(e.seq, (e.payload.index, e.payload.attempt)) for e in events if isinstance(e.payload, ProposalPayload)]
     # Every monitor answer arriving after its attempt ended is logged as discarded...
-    late = [e for e in events if e.kind == "alert" and e.payload["discarded"]]
+    late = [e for e in events if isinstance(e.payload, AlertPayload) and e.payload.discarded]
     assert late, "with 600 ms monitor latency, some answers must arrive after their attempt ended"
 
     def attempt_of(alert: Event) -> tuple[int, int]:
-        index, attempt, _replans = alert.payload["attempt"].split(".")
+        assert isinstance(alert.payload, AlertPayload)
+        index, attempt, _replans = alert.payload.attempt_key.split(".")
         return int(index), int(attempt)
 
     for alert in late:  # ...only once its attempt has proposed for the last time
@@ -106,7 +107,7 @@ def test_late_monitor_answer_from_an_ended_attempt_is_discarded(env: TaskEnv) ->
     assert any(start_of[attempt_of(alert)] < s < alert.seq and key != attempt_of(alert)
                for alert in late for s, key in starts)
     # ...and none becomes evidence: no verdict or executor call ever cites a discarded alert.
-    kept = [e for e in events if e.kind == "alert" and not e.payload["discarded"] and e.payload["level"] != "none"]
+    kept = [a for a in payloads(events, AlertPayload) if not a.discarded and a.level != "none"]
     assert not kept
 
 
@@ -173,5 +174,5 @@ def test_without_the_monitor_the_same_script_places_the_wrong_object(env: TaskEn
     config = EpisodeConfig(budgets=Budgets(attempts_per_subgoal=1, cycles_per_attempt=6),
                            ablations=frozenset({"no-replan", "no-monitor"}))
     env.run_episode(config, backend=script, sinks=[events.append], per_role={"memory": env.oracle()})
-    started = [e.payload["action"] for e in events if e.kind == "action_start"]
+    started = [a.action for a in payloads(events, ActionStartPayload)]
     assert "gripper open" in started

@@ -9,7 +9,7 @@ from collections.abc import Iterator
 import pytest
 
 from harness.config import Budgets, EpisodeConfig
-from harness.events import Event
+from harness.events import ActionEndPayload, Event, PlanPayload, PromptChangePayload, payloads
 from harness.operator import OperatorChannel
 from harness.vlm.replay import ReplayVLM
 from sim.env import TaskEnv
@@ -73,9 +73,9 @@ def test_emergency_stop_halts_the_arm_at_once(env: TaskEnv) -> None:
     op.emergency_stop()
     t.join(30)
     assert out["status"] == "stopped" and out["failure"] == "emergency_stop"
-    end = next(e for e in events if e.kind == "action_end")
-    assert end.payload["status"] == "cancelled"
-    moved = abs(end.payload["moved_mm"][1])
+    end = payloads(events, ActionEndPayload)[0]
+    assert end.status == "cancelled"
+    moved = abs(end.moved_mm[1])
     assert moved < 190.0, f"the arm kept moving after the e-stop ({moved:.0f} mm of 200)"
 
 
@@ -87,10 +87,10 @@ def test_prompt_change_replans_from_the_current_state(env: TaskEnv) -> None:
     op.change_prompt("put the cream cheese in the basket instead")
     t.join(60)
     assert out["status"] == "finished"
-    change = _wait_for(events, "prompt_change")
-    assert change.payload["new"] == "put the cream cheese in the basket instead"
-    replans = [e for e in events if e.kind == "plan" and e.payload["replan"]]
-    assert replans and "cream cheese" in replans[0].payload["subgoals"][0]["description"]
+    change = _wait_for(events, "prompt_change").payload
+    assert isinstance(change, PromptChangePayload) and change.new == "put the cream cheese in the basket instead"
+    replans = [p for p in payloads(events, PlanPayload) if p.replan]
+    assert replans and "cream cheese" in replans[0].subgoals[0].description
     assert out["final_instruction"] == "put the cream cheese in the basket instead"
     assert out["success"], out
     assert env.robot.snapshot().is_inside("cream_cheese", "basket")

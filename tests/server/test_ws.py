@@ -10,6 +10,7 @@ from collections.abc import Iterator
 
 import pytest
 
+from harness.events import ActionStartPayload, Event
 from server import wire
 from tests.server.live import TASK, Live, live_server
 from tests.server.wsclient import collect, open_ws, raw_ws, read_close, small_socket
@@ -55,8 +56,8 @@ def test_unknown_episode_or_bad_since_is_refused(live: Live) -> None:
 
 
 def _event(eid: str, seq: int) -> dict:
-    return wire.event_message({"episode_id": eid, "seq": seq, "t_wall": seq * 0.01, "t_sim": 0.0,
-                               "kind": "proposal", "payload": {"n": seq}})
+    return wire.event_message(Event(episode_id=eid, seq=seq, t_wall=seq * 0.01, t_sim=0.0, kind="action_start",
+                                    payload=ActionStartPayload(cycle=seq, index=0, action=f"move left {seq} mm")))
 
 
 _NOISE = os.urandom(31_000)

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from harness.events import Event
+from harness.events import Event, SceneDescriptionPayload, ScenePosesPayload
 from sim.env import TaskEnv
 from sim.tasks import get_task
 
@@ -16,17 +16,16 @@ def test_episode_streams_scene_description_and_poses() -> None:
     kinds = [e.kind for e in events]
     assert kinds[0] == "episode_start" and kinds[1] == "scene_description" and kinds.count("scene_description") == 1
     desc = events[1].payload
-    names = {b["name"] for b in desc["bodies"]}
+    assert isinstance(desc, SceneDescriptionPayload)
+    names = {b.name for b in desc.bodies}
     assert items <= names and {"link1", "link6", "finger_left", "world"} <= names
-    for body in desc["bodies"]:
-        for g in body["geoms"]:
-            assert g["type"] in {"box", "cylinder", "capsule", "sphere", "plane"} and len(g["rgba"]) == 4
-    assert {c["name"] for c in desc["cameras"]} == {"front", "side", "wrist"}
-    assert all(len(c["pose"]) == 4 for c in desc["cameras"])
-    poses = [e for e in events if e.kind == "scene_poses"]
-    assert "tcp" in poses[0].payload["bodies"] and items <= set(poses[0].payload["bodies"])
-    rate = (len(poses) - 2) / (poses[-1].t_sim - poses[1].t_sim)
+    assert {g.type for body in desc.bodies for g in body.geoms} <= {"box", "cylinder", "capsule", "sphere", "plane"}
+    assert {c.name for c in desc.cameras} == {"front", "side", "wrist"}
+    assert all(c.pose[3] == (0.0, 0.0, 0.0, 1.0) for c in desc.cameras)
+    poses = [(e.t_sim, e.payload.bodies) for e in events if isinstance(e.payload, ScenePosesPayload)]
+    assert "tcp" in poses[0][1] and items <= set(poses[0][1])
+    rate = (len(poses) - 2) / (poses[-1][0] - poses[1][0])
     assert rate >= 9.5, f"{rate:.1f} Hz of sim time"
     # The streamed poses follow the motion: the target ends where the snapshot says it is.
-    last = poses[-1].payload["bodies"]["cream_cheese"]["pos_mm"]
+    last = poses[-1][1]["cream_cheese"].pos_mm
     assert abs(last[0] - env.robot.scene.placements[1].x_mm) > 20 or abs(last[1] - env.robot.scene.placements[1].y_mm) > 20
