@@ -9,16 +9,12 @@ while idle, and steps are paced to wall-clock time).
 Control hooks (`add_control_hook`) run on the stepping thread after every control period that
 advances physics: each 50 ms step of a running RobotStep, and each idle tick in realtime mode
 (never while idle in paused mode, where the world is frozen). While a step runs, the thread also
-re-renders the cameras into the `latest_observation()` slot, at most at `publish_hz` (sim time)
-and only once the previous frame has been read (readers pull frames; with `publish_demand_s`
-None it renders at publish_hz regardless), and once more when a step ends while someone has read
-within the last `publish_demand_s` wall seconds, so the slot then shows where the step left the
-scene. Three 320x240 renders cost ~28 ms: rendering for nobody would slow paused batch runs ~2.5x.
+re-renders the cameras into the `latest_observation()` slot when its `FramePublisher`
+(`sim/publisher.py`: `publish_hz`, `publish_demand_s`) says a frame is due.
 """
 
 from __future__ import annotations
 
-import math
 import queue
 import threading
 import time
@@ -36,13 +32,14 @@ from sim import scene_stream
 from sim.armsim import CONTROL_DT, ArmSim, ControlHookError
 from sim.cameras import CAMERA_NAMES, DEFAULT_SIZE, camera_model
 from sim.errors import SimClosed, UnknownObject
+from sim.hooks import ControlHook, ControlHooks
 from sim.motion import MotionExecutor, SpeedLimits
+from sim.publisher import FramePublisher
 from sim.scene import Placement, Scene, build_scene
 from sim.world import WorldSnapshot, build_snapshot, set_object_pose
 
 T = TypeVar("T")
 Clock = Literal["paused", "realtime"]
-ControlHook = Callable[[ArmSim], None]
 
 __all__ = ["Clock", "ControlHook", "ControlHookError", "SimRobot"]
 
@@ -65,13 +62,7 @@ class SimRobot:
     ) -> None:
         if clock not in ("paused", "realtime"):
             raise ValueError(f"clock must be 'paused' or 'realtime', not {clock!r}")
-        if not publish_hz >= 0.0:
-            raise ValueError(f"publish_hz must be >= 0 (0 disables publishing during motion), not {publish_hz!r}")
-        self.publish_hz = float(publish_hz)
-        self.publish_demand_s = publish_demand_s
-        self._read_at = -math.inf  # wall (monotonic) time of the last latest_observation()/observe_latest()
-        self._unread = False  # the published observation has not been read since it was rendered
-        self._published = 0
+        self.publisher = FramePublisher(publish_hz, publish_demand_s)
         self.name = name
         self.clock: Clock = clock
         self.scene = scene if isinstance(scene, Scene) else build_scene(list(scene))
@@ -88,11 +79,9 @@ class SimRobot:
         self._cams: list[CameraModel] = []
         self._t_sim = 0.0
         self._error: BaseException | None = None
-        self._hooks: tuple[ControlHook, ...] = ()
-        self._hook_errors: list[ControlHookError] = []
+        self._hooks = ControlHooks(name)
         self._idle_fault: ControlHookError | None = None  # a hook failed while idle: the next step reports it
         self._executing = False  # stepping-thread only
-        self._last_render_t = -1e9  # sim time of the last render (stepping-thread only)
         ready: Future[None] = Future()
         self._thread = threading.Thread(target=self._main, args=(ready,), name=f"{name}-sim", daemon=True)
         self._thread.start()
@@ -158,36 +147,15 @@ class SimRobot:
         runs, a camera render every 1/publish_hz s of sim time). Raises ControlHookError after
         publishing if a hook failed; the failed hook is removed so it cannot fail every tick."""
         sim = self._sim
-        failure: ControlHookError | None = None
-        for hook in self._hooks:
-            try:
-                hook(sim)
-            except Exception as exc:  # noqa: BLE001 - recorded, then reported to the step's caller
-                name = getattr(hook, "__qualname__", None) or repr(hook)
-                failure = ControlHookError(
-                    f"{self.name}: control hook {name} failed at t_sim={float(sim.data.time):.2f} s "
-                    f"({type(exc).__name__}: {exc}); the hook was removed")
-                failure.__cause__ = exc
-                with self._lock:
-                    self._hooks = tuple(h for h in self._hooks if h is not hook)
-                    self._hook_errors.append(failure)
-                break
+        failure = self._hooks.run(sim)
         self._publish()
-        due = self.publish_hz > 0.0 and float(sim.data.time) - self._last_render_t >= 1.0 / self.publish_hz - 1e-6
-        # Pulled, not pushed: a new frame only once the last one has been read (at most publish_hz).
-        pulled = self.publish_demand_s is None or not self._unread
-        if self._executing and due and pulled and self._watched():
+        if self._executing and self.publisher.due_during_step(float(sim.data.time)):
             self._publish_frame()
         if failure is not None:
             raise failure
 
-    def _watched(self) -> bool:
-        """Someone reads the published slot: always with no demand window, else a recent read."""
-        return self.publish_demand_s is None or time.monotonic() - self._read_at <= self.publish_demand_s
-
     def _publish_frame(self) -> None:
-        self._render(self._sim, mark=False)
-        self._published += 1
+        self._render(self._sim, mark=False, background=True)
 
     def _run_step(self, step: RobotStep, cancel: CancelToken) -> ActionOutcome:
         if self._idle_fault is not None:
@@ -203,9 +171,8 @@ class SimRobot:
             self._publish_step_end()
 
     def _publish_step_end(self) -> None:
-        """Publish the scene as the step left it (for readers, and only if there are any), so a
-        Monitor checking after a motion step sees its end, not a frame from part-way through."""
-        if self.publish_hz > 0.0 and self._watched() and float(self._sim.data.time) > self._last_render_t + 1e-9:
+        """Publish the scene as the step left it, when the publisher says so (see `FramePublisher`)."""
+        if self.publisher.due_at_step_end(float(self._sim.data.time)):
             self._publish_frame()
 
     def _fail_pending(self) -> None:
@@ -217,7 +184,7 @@ class SimRobot:
             if job is not None:
                 job[1].set_exception(SimClosed(f"{self.name}: simulation thread stopped"))
 
-    def _render(self, sim: ArmSim, mark: bool = True) -> Observation:
+    def _render(self, sim: ArmSim, mark: bool = True, background: bool = False) -> Observation:
         """Render every camera and publish the observation; `mark` resets the moved/rotated
         baseline of RobotState (observe() does; background publishing does not)."""
         t_sim, t_wall = float(sim.data.time), time.time()
@@ -232,10 +199,10 @@ class SimRobot:
         state = sim.robot_state()
         if mark:
             sim.mark_observed()
-        self._last_render_t = t_sim
         obs = Observation(frames=frames, state=state, t_wall=t_wall, t_sim=t_sim)
         with self._lock:
-            self._obs, self._cams, self._unread = obs, cams, True
+            self._obs, self._cams = obs, cams
+            self.publisher.rendered(t_sim, background)
         return obs
 
     # ---- public API --------------------------------------------------------------------------
@@ -256,9 +223,8 @@ class SimRobot:
         """The last published observation, without rendering (for monitors and dashboards).
         While a step runs it is at most 1/publish_hz s (sim time) old once readers keep asking
         (see `publish_demand_s`; the first read after a quiet spell may be older)."""
-        self._read_at = time.monotonic()
         with self._lock:
-            self._unread = False
+            self.publisher.read()
             return self._obs
 
     def observe_latest(self, max_age_s: float) -> Observation:
@@ -266,10 +232,9 @@ class SimRobot:
         fresh render (which waits for a running step to finish). Unlike observe(), it never
         resets the moved/rotated baseline of RobotState: watching does not change what the
         Executor's next observe() reports as its motion."""
-        self._read_at = time.monotonic()
         with self._lock:
             obs, now = self._obs, self._t_sim
-            self._unread = False
+            self.publisher.read()
         if obs is not None and now - obs.t_sim <= max_age_s:
             return obs
         return self.run_on_sim_thread(lambda sim: self._render(sim, mark=False))
@@ -277,7 +242,7 @@ class SimRobot:
     @property
     def published_frames(self) -> int:
         """How many observations the stepping thread rendered in the background so far."""
-        return self._published
+        return self.publisher.background_frames
 
     def add_control_hook(self, fn: ControlHook) -> None:
         """Run `fn(sim)` on the stepping thread after every control period (50 ms) that advances
@@ -287,17 +252,14 @@ class SimRobot:
         must not call this SimRobot's blocking methods. If a hook raises, it is removed, the error
         is recorded (`hook_errors()`), and the running step ends as a "fault" outcome whose message
         names the hook (an idle failure is reported by the next step)."""
-        with self._lock:
-            self._hooks = (*self._hooks, fn)
+        self._hooks.add(fn)
 
     def remove_control_hook(self, fn: ControlHook) -> None:
-        with self._lock:
-            self._hooks = tuple(h for h in self._hooks if h is not fn)
+        self._hooks.remove(fn)
 
     def hook_errors(self) -> list[ControlHookError]:
         """Every control hook failure so far (each also ended a step as a "fault")."""
-        with self._lock:
-            return list(self._hook_errors)
+        return self._hooks.errors()
 
     def state(self) -> RobotState:
         with self._lock:
