@@ -4,12 +4,13 @@ from __future__ import annotations
 
 import threading
 import time
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 
 import numpy as np
 import pytest
 
 from harness.robot import CancelToken, GripperStep, HomeStep, Robot, RotateStep, TranslateStep, WaitStep
+from sim.armsim import CONTROL_DT, ArmSim
 from sim.errors import SimClosed, UnknownObject
 from sim.robot import SimRobot
 
@@ -54,24 +55,39 @@ def test_depth_and_segmentation() -> None:
         assert labels.shape == (240, 320) and (labels == names.index("butter")).sum() > 30
 
 
+def _wait_until(pred: Callable[[], bool], timeout: float = 10.0) -> bool:
+    deadline = time.monotonic() + timeout
+    while not pred():
+        if time.monotonic() > deadline:
+            return False
+        time.sleep(0.005)
+    return True
+
+
 def test_cancel_from_another_thread_paused(robot: SimRobot) -> None:
     cancel = CancelToken()
+    reached = threading.Event()
     seen: list[float] = []
 
-    def watcher() -> None:
-        while robot.sim_time() < 0.8:
-            time.sleep(0.0005)
-        seen.append(robot.sim_time())
-        cancel.cancel("operator stop")
+    def pause_at_0_8(sim: ArmSim) -> None:  # the stepping thread waits here until the stop has been sent
+        if sim.data.time >= 0.8 and not seen:
+            seen.append(float(sim.data.time))
+            reached.set()
+            assert cancel.wait(30)
 
+    def operator() -> None:
+        if reached.wait(30):
+            cancel.cancel("operator stop")
+
+    robot.add_control_hook(pause_at_0_8)
     t0 = robot.sim_time()
-    th = threading.Thread(target=watcher)
+    th = threading.Thread(target=operator)
     th.start()
     out = robot.execute(TranslateStep((0.0, 0.0, -200.0), 100.0), cancel)
     th.join()
     assert out.status == "cancelled" and out.message == "operator stop"
     assert abs(out.moved_mm[2]) < 120.0
-    assert t0 + out.duration_s - seen[0] <= 0.05 + 0.051
+    assert t0 + out.duration_s - seen[0] <= CONTROL_DT + 1e-6, "the stop lands at the next control step"
 
 
 def test_cancel_realtime_stops_within_a_control_period() -> None:
@@ -85,8 +101,7 @@ def test_cancel_realtime_stops_within_a_control_period() -> None:
         assert out.status == "cancelled" and abs(out.moved_mm[2]) < 60.0
         assert t0 + out.duration_s - marks[0] <= 0.101
         z = r.state().tool_pos_mm[2]
-        time.sleep(0.2)  # the world keeps running while idle
-        assert r.sim_time() > t0 + out.duration_s + 0.1
+        assert _wait_until(lambda: r.sim_time() > t0 + out.duration_s + 0.2), "the world keeps running while idle"
         assert abs(r.state().tool_pos_mm[2] - z) < 3.0
 
 
