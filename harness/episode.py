@@ -42,6 +42,7 @@ from harness.robot import LiveView, Robot
 from harness.roles.planner import Subgoal, planner_request
 from harness.roles.replanner import replanner_request
 from harness.roles.verifier import verifier_request
+from harness.scene_source import SceneSource
 from harness.state import Observation
 from harness.status import EndStatus, FailureReason
 from harness.verification import measured_verdict
@@ -136,14 +137,11 @@ class Episode:
         return result
 
     def _describe_scene(self) -> None:
-        """Embodiments that can describe their scene (optional `describe_scene()` and
-        `scene_poses()` methods) do so once, so viewers can draw without the embodiment."""
-        describe = getattr(self.robot, "describe_scene", None)
-        if callable(describe):
-            self.log.emit(describe())
-        poses = getattr(self.robot, "scene_poses", None)
-        if callable(poses):
-            self.log.emit(poses())
+        """Embodiments that can describe their scene (a `SceneSource`) do so once, so viewers
+        can draw without the embodiment."""
+        if isinstance(self.robot, SceneSource):
+            self.log.emit(self.robot.describe_scene())
+            self.log.emit(self.robot.scene_poses())
 
     # ---- plan level -------------------------------------------------------------------
     def _run_plan(self) -> None:

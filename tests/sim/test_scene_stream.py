@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from harness.events import Event, SceneDescriptionPayload, ScenePosesPayload
+from harness.scene_source import SceneSource
 from sim.env import TaskEnv
 from sim.tasks import get_task
 
@@ -10,6 +11,7 @@ from sim.tasks import get_task
 def test_episode_streams_scene_description_and_poses() -> None:
     events: list[Event] = []
     with TaskEnv(get_task("put_cream_cheese_in_bowl"), seed=1) as env:
+        assert isinstance(env.robot, SceneSource)  # what the episode checks before describing the scene
         summary = env.run_episode(sinks=[events.append])
         items = set(env.robot.scene.items)
     assert summary["success"]
