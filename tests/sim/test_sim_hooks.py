@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import threading
 import time
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 
 import numpy as np
 import pytest
@@ -51,15 +51,18 @@ def test_hooks_run_on_idle_ticks_in_realtime() -> None:
         def hook(sim: ArmSim) -> None:
             ticks.append(float(sim.data.time))
 
+        t0 = time.monotonic()
         r.add_control_hook(hook)
-        time.sleep(0.35)
-        assert 4 <= len(ticks) <= 9  # ~20 Hz of wall time
-        assert np.allclose(np.diff(ticks), CONTROL_DT)
+        assert _wait_until(lambda: len(ticks) >= 6), "no idle ticks in realtime"
+        wall = time.monotonic() - t0
+        assert np.allclose(np.diff(ticks[:6]), CONTROL_DT)
+        assert wall >= 4 * CONTROL_DT, "realtime must not run ahead of the wall clock"
         r.remove_control_hook(hook)
-        time.sleep(0.06)
+        removed_at = r.sim_time()
+        assert _wait_until(lambda: r.sim_time() >= removed_at + 2 * CONTROL_DT)  # a tick in flight is done
         n = len(ticks)
-        time.sleep(0.15)
-        assert len(ticks) == n
+        assert _wait_until(lambda: r.sim_time() >= removed_at + 6 * CONTROL_DT)
+        assert len(ticks) == n, "a removed hook runs no more"
 
 
 def test_a_hook_may_move_objects(robot: SimRobot) -> None:
@@ -93,11 +96,14 @@ def test_a_failing_hook_ends_the_step_as_a_fault_and_is_removed(robot: SimRobot)
 
 def test_a_hook_failing_while_idle_is_reported_by_the_next_step() -> None:
     with SimRobot(SCENE, clock="realtime", publish_hz=0.0) as r:
+        ran = threading.Event()
+
         def idle_hook(sim: ArmSim) -> None:
+            ran.set()
             raise ValueError("bad state")
 
         r.add_control_hook(idle_hook)
-        time.sleep(0.15)
+        assert ran.wait(10), "the hook never ran on an idle tick"
         out = r.execute(WaitStep(0.1), CancelToken())
         assert out.status == "fault" and "idle_hook" in out.message and "while idle" in out.message
         assert r.execute(WaitStep(0.1), CancelToken()).status == "completed"
@@ -136,21 +142,26 @@ def test_publishing_disabled() -> None:
 
 
 def _read_while(r: SimRobot, step: WaitStep) -> None:
-    """Execute `step` while another thread keeps reading the published slot."""
-    done = threading.Event()
+    """Execute `step` while a reader takes the published slot at every control step (a hook on
+    the stepping thread, so every frame is read before the next is due, however slow the machine)."""
 
-    def reader() -> None:
-        while not done.is_set():
-            r.latest_observation()
-            time.sleep(0.001)
+    def reader(sim: ArmSim) -> None:
+        r.latest_observation()
 
-    th = threading.Thread(target=reader)
-    th.start()
+    r.add_control_hook(reader)
     try:
         r.execute(step, CancelToken())
     finally:
-        done.set()
-        th.join()
+        r.remove_control_hook(reader)
+
+
+def _wait_until(pred: Callable[[], bool], timeout: float = 10.0) -> bool:
+    deadline = time.monotonic() + timeout
+    while not pred():
+        if time.monotonic() > deadline:
+            return False
+        time.sleep(0.005)
+    return True
 
 
 def test_publishing_only_while_someone_reads() -> None:
@@ -163,7 +174,8 @@ def test_publishing_only_while_someone_reads() -> None:
         r.latest_observation()
         r.execute(WaitStep(1.0), CancelToken())
         assert r.published_frames == 8  # one read pulls one frame (+0.05), then the step's end
-        time.sleep(3.2)
+        r.publisher.demand_s = 0.05  # let the window close soon instead of waiting 3 s
+        assert _wait_until(lambda: not r.publisher.watched())
         r.execute(WaitStep(1.0), CancelToken())
         assert r.published_frames == 8  # the reader went quiet
     with SimRobot(SCENE, publish_hz=10.0, publish_demand_s=None) as r:
