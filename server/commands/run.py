@@ -10,11 +10,16 @@ from typing import Any
 from pydantic import ValidationError
 
 from harness.config import ABLATIONS, EpisodeConfig
+from harness.status import FAILURE_REASONS
 from server.commands.errors import CLIError
 
 
 def register(sub: Any) -> None:
-    p = sub.add_parser("run", help="run one episode headless and print a summary")
+    width = max(map(len, FAILURE_REASONS))
+    reasons = "\n".join(f"  {name:<{width}}  {meaning}" for name, meaning in FAILURE_REASONS.items())
+    p = sub.add_parser("run", help="run one episode headless and print a summary",
+                       epilog=f"failure reasons in the summary:\n{reasons}",
+                       formatter_class=argparse.RawDescriptionHelpFormatter)
     add_run_arguments(p)
     p.set_defaults(handler=cmd_run)
 
