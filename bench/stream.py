@@ -26,6 +26,7 @@ from typing import Any
 import httpx
 import uvicorn
 
+from harness.events import FramePayload, parse_event, payloads
 from server.app import create_app
 from server.settings import Settings
 
@@ -98,16 +99,15 @@ def main() -> None:
             time.sleep(1.0)
             seen: list[dict[str, Any]] = page.evaluate("window.__mm")
             browser.close()
-        events = http.get(f"/episodes/{episode}/events", params={"limit": 5000}).json()["events"]
+        events = [parse_event(e) for e in http.get(f"/episodes/{episode}/events", params={"limit": 5000}).json()["events"]]
     finally:
         http.close()
         server.should_exit = True
         thread.join(30)
     produced: dict[str, int] = {}
-    for e in events:
-        if e["kind"] == "frame":
-            produced[e["payload"]["camera"]] = produced.get(e["payload"]["camera"], 0) + 1
-    span = (events[-1]["t_wall"] - events[0]["t_wall"]) if events else 0.0
+    for frame in payloads(events, FramePayload):
+        produced[frame.camera] = produced.get(frame.camera, 0) + 1
+    span = (events[-1].t_wall - events[0].t_wall) if events else 0.0
     print(f"episode {episode}: {len(events)} events over {span:.1f} s ({args.clock} clock, oracle latency "
           f"{args.latency_ms:.0f} ms)")
     print(f"{'camera':8} {'size':>8} {'produced/s':>11} {'browser fps':>12} {'latency p50 ms':>15} {'p95 ms':>8} "

@@ -25,9 +25,7 @@ def _attrs(**data: Any) -> str:
 
 def status_panel(s: EpisodeState, mode: str, task: str = "") -> str:
     colour = STATUS_COLOURS.get(s.status, "#888")
-    end = s.end or {}
-    failure = f" — {escape(str(end.get('failure')))}: {escape(str(end.get('failure_detail', '')))[:200]}" \
-        if end.get("failure") else ""
+    failure = f" — {escape(s.failure)}: {escape(s.failure_detail)[:200]}" if s.failure else ""
     oracle = ' <span style="color:#e67700">[oracle]</span>' if s.oracle else ""
     episode = escape(s.episode_id) or "none"
     return (f'<div data-mm="status" {_attrs(episode=s.episode_id, status=s.status, mode=mode, cycles=s.cycles, seq=s.last_seq)}'
@@ -52,8 +50,8 @@ def plan_panel(s: EpisodeState) -> str:
 def proposal_panel(s: EpisodeState) -> str:
     rows = []
     for prop in reversed(list(s.proposals)[-4:]):
-        actions = ", ".join(escape(a) for a in prop["actions"]) or ("<b>done</b>" if prop["done"] else "—")
-        rows.append(f'<div><b>cycle {escape(str(prop["cycle"]))}</b>: {escape(prop["assessment"])}'
+        actions = ", ".join(escape(a) for a in prop.actions) or ("<b>done</b>" if prop.done else "—")
+        rows.append(f'<div><b>cycle {prop.cycle}</b>: {escape(prop.assessment)}'
                     f'<br><span style="color:#1c7ed6">→ {actions}</span></div>')
     recent = "<br>".join(escape(a) for a in list(s.actions)[-4:])
     return (f'<div data-mm="proposal" {_attrs(count=len(s.proposals), cycles=s.cycles)} style="{BOX}">'
@@ -63,13 +61,13 @@ def proposal_panel(s: EpisodeState) -> str:
 def alerts_panel(s: EpisodeState) -> str:
     rows = []
     for a in reversed(list(s.alerts)[-6:]):
-        stop = a.get("level") == "stop"
+        stop = a.level == "stop"
         style = "background:#ffe3e3;color:#c92a2a;font-weight:bold" if stop else "background:#fff3bf;color:#7a5b00"
-        dropped = " (late, discarded)" if a.get("discarded") else ""
+        dropped = " (late, discarded)" if a.discarded else ""
         rows.append(f'<div style="{style};padding:1px 4px;border-radius:3px;margin:1px 0">'
-                    f'{escape(str(a.get("level", "")).upper())} {escape(str(a.get("role", "")))} · '
-                    f'{escape(str(a.get("category", "")))}: {escape(str(a.get("message", "")))}{dropped}</div>')
-    stops = sum(1 for a in s.alerts if a.get("level") == "stop")
+                    f'{escape(a.level.upper())} {escape(a.role)} · '
+                    f'{escape(a.category)}: {escape(a.message)}{dropped}</div>')
+    stops = sum(1 for a in s.alerts if a.level == "stop")
     return (f'<div data-mm="alerts" {_attrs(count=len(s.alerts), stops=stops)} style="{BOX}">'
             f'{"".join(rows) or "<i>no alerts</i>"}</div>')
 
@@ -77,12 +75,10 @@ def alerts_panel(s: EpisodeState) -> str:
 def verdicts_panel(s: EpisodeState) -> str:
     rows = []
     for v in reversed(list(s.verdicts)[-5:]):
-        ok = v.get("success")
-        mark = '<span style="color:#2b8a3e">✔</span>' if ok else '<span style="color:#c92a2a">✘</span>'
-        scope = escape(str(v.get("scope", "")))
-        where = f" {int(v['index']) + 1}" if isinstance(v.get("index"), int) else ""
-        rows.append(f'<div>{mark} {scope}{where} <small>[{escape(str(v.get("source", "")))}]</small>: '
-                    f'{escape(str(v.get("reason", "")))}</div>')
+        mark = '<span style="color:#2b8a3e">✔</span>' if v.success else '<span style="color:#c92a2a">✘</span>'
+        where = f" {v.index + 1}" if v.index is not None else ""
+        rows.append(f'<div>{mark} {escape(v.scope)}{where} <small>[{escape(v.source)}]</small>: '
+                    f'{escape(v.reason)}</div>')
     memory = escape(s.memory_note) or "<i>none yet</i>"
     return (f'<div data-mm="verdicts" {_attrs(count=len(s.verdicts))} style="{BOX}">'
             f'{"".join(rows) or "<i>no verdicts yet</i>"}<div style="margin-top:3px"><b>memory:</b> {memory}</div></div>')

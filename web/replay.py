@@ -1,15 +1,17 @@
 """Replay of a stored episode: its whole record, a cursor in time, and the keyframes under it.
 
 Seeking forward folds the next events into the state; seeking back rebuilds it from the start
-(thousands of events fold in milliseconds). Camera images are the stored keyframes: the newest
+(thousands of typed events, parsed once on loading, fold in milliseconds). Camera images are the stored keyframes: the newest
 kept frame at or before the cursor (not every frame event has one).
 """
 
 from __future__ import annotations
 
 import bisect
-from typing import Any
 
+from pydantic import ValidationError
+
+from harness.events import Event, EventSchemaError, FramePayload, parse_event
 from web.control_protocol import Control
 from web.state import EpisodeState
 
@@ -21,20 +23,25 @@ FRAME_TRIES = 25
 class Timeline:
     def __init__(self, control: Control, episode_id: str) -> None:
         self.control, self.episode_id = control, episode_id
-        self.events: list[dict[str, Any]] = []
+        self.events: list[Event] = []
+        self.unreadable = 0  # stored records this dashboard cannot read (e.g. a newer event schema)
         since = 0
         while len(self.events) < MAX_EVENTS:
             page = control.events(episode_id, since, PAGE)
-            self.events.extend(page)
+            for record in page:
+                try:
+                    self.events.append(parse_event(record))
+                except (ValidationError, EventSchemaError):
+                    self.unreadable += 1
             if len(page) < PAGE:
                 break
             since = int(page[-1]["seq"]) + 1
-        self.times = [float(e["t_wall"]) for e in self.events]
+        self.times = [e.t_wall for e in self.events]
         self.duration = self.times[-1] if self.times else 0.0
         self.frames: dict[str, list[int]] = {}
         for e in self.events:
-            if e["kind"] == "frame" and (e.get("payload") or {}).get("camera"):
-                self.frames.setdefault(str(e["payload"]["camera"]), []).append(int(e["seq"]))
+            if isinstance(e.payload, FramePayload):
+                self.frames.setdefault(e.payload.camera, []).append(e.seq)
         self._jpegs: dict[tuple[str, int], bytes | None] = {}
         self.state = EpisodeState()
         self.cursor = 0

@@ -13,6 +13,7 @@ import numpy as np
 import viser
 import viser.transforms as tf
 
+from harness.events import BodyPose, SceneCamera, SceneDescriptionPayload, SceneGeom, TargetEstimatePayload
 from web.state import EpisodeState
 
 ROOT = "/mm"
@@ -21,17 +22,18 @@ PATH_COLOUR = (255, 140, 0)
 TARGET_COLOUR = (214, 51, 132)
 RAY_COLOUR = (214, 51, 132)
 FRUSTUM_COLOURS = {"fixed": (40, 40, 40), "wrist": (28, 126, 214)}
+WRIST_BODY = "tcp"  # a wrist camera moves with the tool point
 
 
 def _name(text: str) -> str:
     return "".join(c if c.isalnum() or c in "_-" else "_" for c in text) or "_"
 
 
-def _rgb(rgba: list[float]) -> tuple[int, int, int]:
+def _rgb(rgba: tuple[float, ...]) -> tuple[int, int, int]:
     return (int(rgba[0] * 255), int(rgba[1] * 255), int(rgba[2] * 255))
 
 
-def _se3(pos_mm: list[float], wxyz: list[float]) -> tf.SE3:
+def _se3(pos_mm: tuple[float, ...], wxyz: tuple[float, ...]) -> tf.SE3:
     return tf.SE3.from_rotation_and_translation(tf.SO3(np.asarray(wxyz, dtype=float)),
                                                 np.asarray(pos_mm, dtype=float) * MM)
 
@@ -43,7 +45,7 @@ class SceneMirror:
         self.scene = scene
         self._key: tuple[str, int] | None = None
         self._frames: dict[str, Any] = {}
-        self._cameras: dict[str, dict[str, Any]] = {}
+        self._cameras: dict[str, SceneCamera] = {}
         self._frustums: dict[str, Any] = {}
         self._wrist_pending: dict[str, dict[str, Any]] = {}
         self._poses_seq = -1
@@ -92,14 +94,14 @@ class SceneMirror:
         if self._root is None:
             self._root = self.scene.add_frame(ROOT, show_axes=False)
 
-    def _build(self, desc: dict[str, Any]) -> None:
+    def _build(self, desc: SceneDescriptionPayload) -> None:
         self._ensure_root()
-        for body in desc.get("bodies") or []:
-            frame = self._body_frame(str(body.get("name", "body")))
+        for body in desc.bodies:
+            frame = self._body_frame(body.name)
             base = f"{frame.name}/g"
-            for i, geom in enumerate(body.get("geoms") or []):
+            for i, geom in enumerate(body.geoms):
                 self._add_geom(f"{base}{i}", geom)
-        for cam in desc.get("cameras") or []:
+        for cam in desc.cameras:
             self._add_camera(cam)
         self.built = True
 
@@ -110,14 +112,13 @@ class SceneMirror:
             self._frames[name] = frame
         return frame
 
-    def _add_geom(self, path: str, g: dict[str, Any]) -> None:
-        size = [float(v) * MM for v in (g.get("size_mm") or [10.0, 10.0, 10.0])] + [0.0, 0.0, 0.0]
-        rgba = list(g.get("rgba") or [0.6, 0.6, 0.6, 1.0])
-        colour, opacity = _rgb(rgba), (float(rgba[3]) if float(rgba[3]) < 1.0 else None)
-        pose: dict[str, Any] = {"position": np.asarray(g.get("pos_mm") or [0, 0, 0], dtype=float) * MM,
-                "wxyz": np.asarray(g.get("quat_wxyz") or [1, 0, 0, 0], dtype=float)}
+    def _add_geom(self, path: str, g: SceneGeom) -> None:
+        size = [v * MM for v in g.size_mm]
+        colour, opacity = _rgb(g.rgba), (g.rgba[3] if g.rgba[3] < 1.0 else None)
+        pose: dict[str, Any] = {"position": np.asarray(g.pos_mm, dtype=float) * MM,
+                                "wxyz": np.asarray(g.quat_wxyz, dtype=float)}
         pose.update(cast_shadow=False, receive_shadow=False)
-        kind = g.get("type")
+        kind = g.type
         if kind == "box":
             self.scene.add_box(path, colour, (2 * size[0], 2 * size[1], 2 * size[2]), opacity=opacity, **pose)
         elif kind == "sphere":
@@ -138,35 +139,33 @@ class SceneMirror:
                                position=pose["position"] - np.array([0.0, 0.0, 0.0005]), wxyz=pose["wxyz"],
                                cast_shadow=False, receive_shadow=False)
 
-    def _add_camera(self, cam: dict[str, Any]) -> None:
-        name = str(cam.get("name", "camera"))
-        width, height, fy = float(cam.get("width", 320)), float(cam.get("height", 240)), float(cam.get("fy", 300))
+    def _add_camera(self, cam: SceneCamera) -> None:
+        name, width, height, fy = cam.name, float(cam.width), float(cam.height), cam.fy
         self._cameras[name] = cam
-        pose = np.asarray(cam.get("pose") or np.eye(4).tolist(), dtype=float)
+        pose = np.asarray(cam.pose, dtype=float)
         pose[:3, 3] *= MM
-        mounted = str(cam.get("mounted", "fixed"))
+        mounted = cam.mounted
         frustum_args: dict[str, Any] = {"fov": 2 * math.atan(height / 2 / fy), "aspect": width / height, "scale": 0.07,
                         "thickness": 0.002, "color": FRUSTUM_COLOURS.get(mounted, (40, 40, 40))}
         if mounted == "wrist":
-            self._wrist_pending[name] = {"pose": tf.SE3.from_matrix(pose), "args": frustum_args,
-                                         "body": str(cam.get("body") or "tcp")}
+            self._wrist_pending[name] = {"pose": tf.SE3.from_matrix(pose), "args": frustum_args, "body": WRIST_BODY}
             return
         se3 = tf.SE3.from_matrix(pose)
         self._frustums[name] = self.scene.add_camera_frustum(
             f"{ROOT}/cam/{_name(name)}", wxyz=se3.rotation().wxyz, position=se3.translation(), **frustum_args)
 
-    def _apply_poses(self, poses: dict[str, dict[str, Any]]) -> None:
+    def _apply_poses(self, poses: dict[str, BodyPose]) -> None:
         if not self.built:
             return
         for name, pose in poses.items():
             frame = self._body_frame(name)
-            frame.position = np.asarray(pose["pos_mm"], dtype=float) * MM
-            frame.wxyz = np.asarray(pose["quat_wxyz"], dtype=float)
+            frame.position = np.asarray(pose.pos_mm, dtype=float) * MM
+            frame.wxyz = np.asarray(pose.quat_wxyz, dtype=float)
         for name, pending in list(self._wrist_pending.items()):
             body = poses.get(pending["body"])
             if body is None:
                 continue
-            rel = _se3(body["pos_mm"], body["quat_wxyz"]).inverse() @ pending["pose"]
+            rel = _se3(body.pos_mm, body.quat_wxyz).inverse() @ pending["pose"]
             parent = self._body_frame(pending["body"]).name
             self._frustums[name] = self.scene.add_camera_frustum(
                 f"{parent}/cam_{_name(name)}", wxyz=rel.rotation().wxyz, position=rel.translation(), **pending["args"])
@@ -189,20 +188,20 @@ class SceneMirror:
         self._h_path = self.scene.add_line_segments(f"{ROOT}/path", segments, PATH_COLOUR, thickness=0.004)
         self._h_path_end = self.scene.add_icosphere(f"{ROOT}/path_end", 0.008, PATH_COLOUR, position=pts[-1])
 
-    def _draw_target(self, target: dict[str, Any] | None) -> None:
+    def _draw_target(self, target: TargetEstimatePayload | None) -> None:
         self._remove("target")
         self._remove("rays")
-        if not target or not target.get("located") or target.get("position_mm") is None:
+        if target is None or not target.located or target.position_mm is None:
             return
         self._ensure_root()
-        centre = np.asarray(target["position_mm"], dtype=float)
-        radius = max(float(target.get("uncertainty_mm") or 0.0), 4.0) * MM
+        centre = np.asarray(target.position_mm, dtype=float)
+        radius = max(target.uncertainty_mm or 0.0, 4.0) * MM
         self._h_target = self.scene.add_icosphere(f"{ROOT}/target", radius, TARGET_COLOUR, opacity=0.45,
                                                   position=centre * MM)
         segments = []
-        for ray in target.get("rays") or []:
-            origin = np.asarray(ray.get("origin") or [0, 0, 0], dtype=float)
-            direction = np.asarray(ray.get("direction") or [0, 0, 1], dtype=float)
+        for ray in target.rays:
+            origin = np.asarray(ray.origin, dtype=float)
+            direction = np.asarray(ray.direction, dtype=float)
             norm = float(np.linalg.norm(direction)) or 1.0
             length = float(np.linalg.norm(centre - origin)) * 1.1
             segments.append([origin * MM, (origin + direction / norm * length) * MM])

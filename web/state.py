@@ -1,63 +1,85 @@
 """What an episode looks like at one moment, folded from its events (live or replayed).
 
-`EpisodeState.apply(event)` is a pure reducer over plain event dicts (the `Event` wire shape), so
-the live view and a replay at time t are the same state built from the same record.
+`EpisodeState.apply(event)` is a pure reducer over typed events (`harness.events.Event`); a
+wire record (the JSON the server sends and stores) is parsed into one first, upgraded if it
+was written by an older event schema. So the live view and a replay at time t are the same
+state built from the same record, and every handler reads typed payload fields.
 """
 
 from __future__ import annotations
 
 from collections import deque
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
+from pydantic import ValidationError
+
+from harness.actions import Action, MoveAction, describe_action
+from harness.events import (
+    ActionEndPayload,
+    ActionStartPayload,
+    AlertPayload,
+    BodyPose,
+    EpisodeEndPayload,
+    EpisodeStartPayload,
+    Event,
+    EventSchemaError,
+    FramePayload,
+    InterventionPayload,
+    MemoryNotePayload,
+    OperatorCommandPayload,
+    PlanPayload,
+    PromptChangePayload,
+    ProposalPayload,
+    ProposalRejectedPayload,
+    SceneDescriptionPayload,
+    ScenePosesPayload,
+    SubgoalEndPayload,
+    SubgoalStartPayload,
+    TargetEstimatePayload,
+    VerdictPayload,
+    VLMCallPayload,
+    parse_event,
+)
+from harness.geometry import AXIS_VECTORS, MOVE_VECTORS
 from harness.status import TERMINAL_STATUSES
 
-MOVE_VECTORS = {
-    "forward": (1.0, 0.0, 0.0), "backward": (-1.0, 0.0, 0.0), "left": (0.0, 1.0, 0.0),
-    "right": (0.0, -1.0, 0.0), "up": (0.0, 0.0, 1.0), "down": (0.0, 0.0, -1.0),
-    "+x": (1.0, 0.0, 0.0), "-x": (-1.0, 0.0, 0.0), "+y": (0.0, 1.0, 0.0), "-y": (0.0, -1.0, 0.0),
-    "+z": (0.0, 0.0, 1.0), "-z": (0.0, 0.0, -1.0),
-}
-TERMINAL = TERMINAL_STATUSES
+TERMINAL: tuple[str, ...] = TERMINAL_STATUSES
 LOG_LEN = 30
 
 
-def action_path(start_mm: list[float], actions: list[dict[str, Any]]) -> list[list[float]]:
+def action_path(start_mm: Sequence[float], actions: Sequence[Action]) -> list[list[float]]:
     """Tool waypoints (mm, base frame) of a proposed batch: `start` then one point per move."""
-    points = [list(map(float, start_mm))]
+    points = [[float(v) for v in start_mm]]
     for action in actions:
-        if action.get("type") != "move":
+        if not isinstance(action, MoveAction):
             continue
-        vec = MOVE_VECTORS.get(str(action.get("direction") or action.get("axis") or ""))
+        vec = MOVE_VECTORS[action.direction] if action.direction else AXIS_VECTORS.get(str(action.axis))
         if vec is None:
             continue
-        d = float(action.get("distance_mm") or 0.0)
         last = points[-1]
-        points.append([last[i] + vec[i] * d for i in range(3)])
+        points.append([last[i] + vec[i] * action.distance_mm for i in range(3)])
     return points
-
-
-def describe_action(action: dict[str, Any]) -> str:
-    kind = action.get("type", "?")
-    if kind == "move":
-        return f"move {action.get('direction') or action.get('axis')} {float(action.get('distance_mm', 0)):.0f} mm"
-    if kind == "rotate":
-        return f"rotate {action.get('direction') or action.get('axis')} {float(action.get('angle_deg', 0)):.0f} deg"
-    if kind == "gripper":
-        width = action.get("width_mm")
-        return f"gripper {action.get('state')}" + (f" {float(width):.0f} mm" if width is not None else "")
-    if kind == "wait":
-        return f"wait {float(action.get('seconds', 0)):.1f} s"
-    return str(kind)
 
 
 @dataclass
 class Subgoal:
     description: str
-    target: str | None
+    target: str
     status: str = "pending"  # pending | active | done | failed
     attempts: int = 0
     reason: str = ""
+
+
+@dataclass(frozen=True)
+class ProposalLine:
+    """One Executor answer (or a refused one) as the proposal panel shows it."""
+
+    cycle: int
+    assessment: str
+    done: bool
+    actions: list[str]
 
 
 @dataclass
@@ -65,156 +87,150 @@ class EpisodeState:
     episode_id: str = ""
     instruction: str = ""
     status: str = "waiting"
-    end: dict[str, Any] | None = None
+    end: EpisodeEndPayload | None = None
+    failure: str | None = None
+    failure_detail: str = ""
     t_wall: float = 0.0
     t_sim: float = 0.0
     last_seq: int = -1
-    scene: dict[str, Any] | None = None
+    scene: SceneDescriptionPayload | None = None
     scene_seq: int = -1
-    poses: dict[str, dict[str, Any]] = field(default_factory=dict)
+    poses: dict[str, BodyPose] = field(default_factory=dict)
     poses_seq: int = -1
     tool_mm: list[float] | None = None
     plan: list[Subgoal] = field(default_factory=list)
     replans: int = 0
     plan_reason: str = ""
     cycles: int = 0
-    proposals: deque[dict[str, Any]] = field(default_factory=lambda: deque(maxlen=LOG_LEN))
+    proposals: deque[ProposalLine] = field(default_factory=lambda: deque(maxlen=LOG_LEN))
     path_mm: list[list[float]] = field(default_factory=list)
     path_seq: int = -1
     actions: deque[str] = field(default_factory=lambda: deque(maxlen=LOG_LEN))
-    alerts: deque[dict[str, Any]] = field(default_factory=lambda: deque(maxlen=LOG_LEN))
-    verdicts: deque[dict[str, Any]] = field(default_factory=lambda: deque(maxlen=LOG_LEN))
+    alerts: deque[AlertPayload] = field(default_factory=lambda: deque(maxlen=LOG_LEN))
+    verdicts: deque[VerdictPayload] = field(default_factory=lambda: deque(maxlen=LOG_LEN))
     memory_note: str = ""
     latency: dict[str, list[float]] = field(default_factory=dict)  # role -> [calls, total_s, last_s, failures]
-    target: dict[str, Any] | None = None
+    target: TargetEstimatePayload | None = None
     target_seq: int = -1
     frames: dict[str, int] = field(default_factory=dict)  # camera -> seq of its latest frame event
     operator_log: deque[str] = field(default_factory=lambda: deque(maxlen=LOG_LEN))
+    unreadable: int = 0  # records this dashboard could not read (e.g. from a newer event schema)
     backend: str = ""
     oracle: bool = False
 
-    def apply(self, event: dict[str, Any]) -> None:
-        kind, p, seq = event["kind"], event.get("payload") or {}, int(event["seq"])
-        if seq <= self.last_seq:
+    def apply(self, event: Event | Mapping[str, Any]) -> None:
+        if not isinstance(event, Event):
+            record = event
+            try:
+                event = parse_event(record)
+            except (ValidationError, EventSchemaError) as err:
+                self.unreadable += 1
+                self.operator_log.append(f"unreadable event {record.get('seq')}: {str(err).splitlines()[0]}")
+                return
+        if event.seq <= self.last_seq:
             return
-        self.last_seq = seq
-        self.episode_id = event.get("episode_id", self.episode_id)
-        self.t_wall, self.t_sim = float(event.get("t_wall", 0.0)), float(event.get("t_sim", 0.0))
-        handler = getattr(self, f"_on_{kind}", None)
-        if handler is not None:
-            handler(p, seq)
+        self.last_seq, seq = event.seq, event.seq
+        self.episode_id = event.episode_id
+        self.t_wall, self.t_sim = event.t_wall, event.t_sim
+        p = event.payload
+        match p:
+            case EpisodeStartPayload():
+                self.instruction, self.backend, self.oracle = p.instruction, p.backend, p.oracle
+                self.status = "running"
+            case SceneDescriptionPayload():
+                self.scene, self.scene_seq = p, seq
+            case ScenePosesPayload():
+                self._on_poses(p, seq)
+            case PlanPayload():
+                self.plan = [Subgoal(s.description, s.target) for s in p.subgoals]
+                if p.replan:
+                    self.replans += 1
+                    self.plan_reason = p.reason
+                if p.instruction:
+                    self.instruction = p.instruction
+            case SubgoalStartPayload():
+                sg = self._subgoal(p.index)
+                if sg is not None:
+                    sg.status, sg.attempts = "active", p.attempt
+            case SubgoalEndPayload():
+                sg = self._subgoal(p.index)
+                if sg is not None:
+                    sg.status, sg.reason = ("done" if p.success else "failed"), p.reason
+                self.path_mm, self.path_seq = [], seq
+            case ProposalPayload():
+                self._on_proposal(p, seq)
+            case ProposalRejectedPayload():
+                self.proposals.append(ProposalLine(p.cycle, f"rejected: {p.error}", False, []))
+            case ActionStartPayload():
+                self.actions.append(f"▶ {p.action}")
+            case ActionEndPayload():
+                self.actions.append(f"■ {p.action}: {p.status}")
+                if "tcp" not in self.poses and self.tool_mm is not None:
+                    self.tool_mm = [a + b for a, b in zip(self.tool_mm, p.moved_mm, strict=True)]
+            case AlertPayload():
+                if p.level != "none":
+                    self.alerts.append(p)
+                if p.level == "stop":
+                    self.path_mm, self.path_seq = [], seq
+            case VerdictPayload():
+                self.verdicts.append(p)
+            case MemoryNotePayload():
+                if p.ok and p.note:
+                    self.memory_note = p.note
+            case VLMCallPayload():
+                self._on_vlm_call(p)
+            case TargetEstimatePayload():
+                self.target, self.target_seq = p, seq
+            case FramePayload():
+                self.frames[p.camera] = seq
+            case PromptChangePayload():
+                self.instruction = p.new
+                self.operator_log.append(f"prompt: {p.new}")
+            case OperatorCommandPayload():
+                self.operator_log.append(f"{p.command} {p.text}".strip())
+            case InterventionPayload():
+                self.operator_log.append(f"intervention: {p.description}")
+            case EpisodeEndPayload():
+                self.end, self.status = p, p.status
+                self.failure, self.failure_detail = p.failure, p.failure_detail
+                self.path_mm, self.path_seq = [], seq
 
-    # ---- handlers, one per event kind ----------------------------------------------------
-    def _on_episode_start(self, p: dict[str, Any], seq: int) -> None:
-        self.instruction = str(p.get("instruction", ""))
-        self.backend, self.oracle = str(p.get("backend", "")), bool(p.get("oracle", False))
-        self.status = "running"
-
-    def _on_scene_description(self, p: dict[str, Any], seq: int) -> None:
-        self.scene, self.scene_seq = p, seq
-
-    def _on_scene_poses(self, p: dict[str, Any], seq: int) -> None:
-        self.poses.update(p.get("bodies") or {})
+    # ---- the handlers with more than a line or two ------------------------------------------
+    def _on_poses(self, p: ScenePosesPayload, seq: int) -> None:
+        self.poses.update(p.bodies)
         self.poses_seq = seq
         tcp = self.poses.get("tcp")
         if tcp is not None:
-            self.tool_mm = list(tcp["pos_mm"])
+            self.tool_mm = list(tcp.pos_mm)
 
-    def _on_plan(self, p: dict[str, Any], seq: int) -> None:
-        self.plan = [Subgoal(str(s.get("description", "")), s.get("target")) for s in p.get("subgoals") or []]
-        if p.get("replan"):
-            self.replans += 1
-            self.plan_reason = str(p.get("reason") or "")
-        if p.get("instruction"):
-            self.instruction = str(p["instruction"])
+    def _subgoal(self, index: int) -> Subgoal | None:
+        return self.plan[index] if 0 <= index < len(self.plan) else None
 
-    def _subgoal(self, p: dict[str, Any]) -> Subgoal | None:
-        i = p.get("index")
-        return self.plan[i] if isinstance(i, int) and 0 <= i < len(self.plan) else None
-
-    def _on_subgoal_start(self, p: dict[str, Any], seq: int) -> None:
-        sg = self._subgoal(p)
-        if sg is not None:
-            sg.status, sg.attempts = "active", int(p.get("attempt") or sg.attempts + 1)
-
-    def _on_subgoal_end(self, p: dict[str, Any], seq: int) -> None:
-        sg = self._subgoal(p)
-        if sg is not None:
-            sg.status = "done" if p.get("success") else "failed"
-            sg.reason = str(p.get("reason") or "")
-        self.path_mm, self.path_seq = [], seq
-
-    def _on_proposal(self, p: dict[str, Any], seq: int) -> None:
-        prop = p.get("proposal") or {}
-        actions = list((prop.get("command") or {}).get("actions") or [])
-        self.cycles = max(self.cycles, int(p.get("cycle") or 0))
-        self.proposals.append({"cycle": p.get("cycle"), "assessment": str(prop.get("assessment", "")),
-                               "done": bool(prop.get("done")), "actions": [describe_action(a) for a in actions]})
+    def _on_proposal(self, p: ProposalPayload, seq: int) -> None:
+        actions = list(p.proposal.command.actions) if p.proposal.command is not None else []
+        self.cycles = max(self.cycles, p.cycle)
+        self.proposals.append(ProposalLine(p.cycle, p.proposal.assessment, p.proposal.done,
+                                           [describe_action(a) for a in actions]))
         self.path_mm = action_path(self.tool_mm, actions) if self.tool_mm is not None and actions else []
         self.path_seq = seq
 
-    def _on_proposal_rejected(self, p: dict[str, Any], seq: int) -> None:
-        self.proposals.append({"cycle": p.get("cycle"), "assessment": f"rejected: {p.get('error', '')}",
-                               "done": False, "actions": []})
-
-    def _on_action_start(self, p: dict[str, Any], seq: int) -> None:
-        self.actions.append(f"▶ {p.get('action', '')}")
-
-    def _on_action_end(self, p: dict[str, Any], seq: int) -> None:
-        self.actions.append(f"■ {p.get('action', '')}: {p.get('status', '')}")
-        if "tcp" not in self.poses and self.tool_mm is not None and p.get("moved_mm"):
-            self.tool_mm = [a + float(b) for a, b in zip(self.tool_mm, p["moved_mm"], strict=False)]
-
-    def _on_alert(self, p: dict[str, Any], seq: int) -> None:
-        if p.get("level", "none") == "none":
-            return
-        self.alerts.append({"seq": seq, "t": self.t_wall, **p})
-        if p.get("level") == "stop":
-            self.path_mm, self.path_seq = [], seq
-
-    def _on_verdict(self, p: dict[str, Any], seq: int) -> None:
-        self.verdicts.append({"seq": seq, **p})
-
-    def _on_memory_note(self, p: dict[str, Any], seq: int) -> None:
-        if p.get("ok", True) and p.get("note"):
-            self.memory_note = str(p["note"])
-
-    def _on_vlm_call(self, p: dict[str, Any], seq: int) -> None:
-        stats = self.latency.setdefault(str(p.get("role", "?")), [0, 0.0, 0.0, 0])
-        latency = float(p.get("latency_s") or 0.0)
+    def _on_vlm_call(self, p: VLMCallPayload) -> None:
+        stats = self.latency.setdefault(p.role, [0, 0.0, 0.0, 0])
+        latency = p.latency_s or 0.0
         stats[0] += 1
         stats[1] += latency
         stats[2] = latency
-        if not p.get("ok", True):
+        if not p.ok:
             stats[3] += 1
 
-    def _on_target_estimate(self, p: dict[str, Any], seq: int) -> None:
-        self.target, self.target_seq = p, seq
-
-    def _on_frame(self, p: dict[str, Any], seq: int) -> None:
-        if p.get("camera"):
-            self.frames[str(p["camera"])] = seq
-
-    def _on_prompt_change(self, p: dict[str, Any], seq: int) -> None:
-        self.instruction = str(p.get("new", self.instruction))
-        self.operator_log.append(f"prompt: {p.get('new', '')}")
-
-    def _on_operator_command(self, p: dict[str, Any], seq: int) -> None:
-        self.operator_log.append(f"{p.get('command', '')} {p.get('text', '')}".strip())
-
-    def _on_intervention(self, p: dict[str, Any], seq: int) -> None:
-        self.operator_log.append(f"intervention: {p.get('description', '')}")
-
-    def _on_episode_end(self, p: dict[str, Any], seq: int) -> None:
-        self.end = p
-        self.status = str(p.get("status", "finished"))
-        self.path_mm, self.path_seq = [], seq
-
-    def set_status(self, status: str, detail: dict[str, Any] | None = None) -> None:
-        """A status message from the service (it outranks the record: a crash has no episode_end)."""
+    def set_status(self, status: str, detail: Mapping[str, Any] | None = None) -> None:
+        """A status message from the service (it outranks the record: a crash has no episode_end).
+        `detail` is the message itself: its `failure` and `failure_detail` fill in for a missing end."""
         self.status = status
         if detail is not None and self.end is None and status in TERMINAL:
-            self.end = detail
+            failure = detail.get("failure")
+            self.failure = None if failure is None else str(failure)
+            self.failure_detail = str(detail.get("failure_detail") or "")
 
     @property
     def ended(self) -> bool:

@@ -266,7 +266,7 @@ class View:
         self._render_cameras()
 
     def _render_cameras(self) -> None:
-        names = [str(c.get("name")) for c in (self.state.scene or {}).get("cameras") or []]
+        names = [c.name for c in self.state.scene.cameras] if self.state.scene is not None else []
         for name in names + [n for n in self.images if n not in names]:
             handle = self._cam_html.get(name)
             if handle is None:
