@@ -370,8 +370,8 @@ class ScriptedVLM:
 
     Concurrency controls: `latency_s` (a float, or per role) sleeps before answering; `gate(role)`
     returns an event that calls for that role wait on until it is set (a blocked model call);
-    `wait_for_calls(role, n)` waits until `n` calls for the role have begun. Every call is
-    recorded in `calls` (see `requests(role)`).
+    `wait_for_calls(role, n)` waits until `n` calls for the role have begun; `in_flight(role)`
+    counts those still running. Every call is recorded in `calls` (see `requests(role)`).
     """
 
     is_oracle = False
@@ -389,6 +389,7 @@ class ScriptedVLM:
             self._roles[role] = _RoleState(script=s if callable(s) else list(s), latency_s=lat)
         self._default_latency = 0.0 if isinstance(latency_s, Mapping) else latency_s
         self.calls: list[ScriptedCall] = []
+        self._active: dict[str, int] = {}
 
     # ---- test controls ----------------------------------------------------------------
     def gate(self, role: str) -> threading.Event:
@@ -408,6 +409,11 @@ class ScriptedVLM:
         with self._cond:
             return sum(1 for c in self.calls if c.role == role)
 
+    def in_flight(self, role: str) -> int:
+        """How many calls for `role` have begun and not yet returned or raised."""
+        with self._cond:
+            return self._active.get(role, 0)
+
     def wait_for_calls(self, role: str, n: int = 1, timeout: float = 10.0) -> bool:
         """Wait until at least `n` calls for `role` have begun; False on timeout."""
         with self._cond:
@@ -415,6 +421,16 @@ class ScriptedVLM:
 
     # ---- VLM protocol -----------------------------------------------------------------
     def call(self, request: VLMRequest[T]) -> VLMResult[T]:
+        with self._cond:
+            self._active[request.role] = self._active.get(request.role, 0) + 1
+        try:
+            return self._call(request)
+        finally:
+            with self._cond:
+                self._active[request.role] -= 1
+                self._cond.notify_all()
+
+    def _call(self, request: VLMRequest[T]) -> VLMResult[T]:
         t0 = time.monotonic()
         with self._cond:
             st = self._roles.get(request.role)

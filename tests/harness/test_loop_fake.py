@@ -162,9 +162,11 @@ def test_the_main_loop_never_waits_for_the_memory_writer() -> None:
     rec = Recorder()
     try:
         result = episode(robot, vlm, sink=rec).run()
+        blocked_at_the_end = vlm.in_flight("memory")
     finally:
         gate.set()
     assert result.agent_done and result.subgoals_done == 2
+    assert blocked_at_the_end == 1, "the episode ended while the memory call was still blocked"
     assert vlm.count("memory") == 1, "one call in flight the whole episode; the second request waits behind it"
     assert not [e for e in rec.events if e.kind == "memory_note"]
     first_end = kinds(rec.events).index("subgoal_end")

@@ -1,20 +1,18 @@
-"""Scheduling (paper section 3.4) on the real simulated arm with the oracle's monitor and memory.
+"""Scheduling (paper section 3.4) on the real simulated arm with the oracle's monitor.
 
-- a Monitor STOP cancels the running batch and the queued placement never executes;
-- a late monitor answer from an ended attempt is discarded;
-- the main loop never waits on the memory writer.
+- the oracle's Motion Supervisor STOPs a grasp of the wrong object, and the queued placement
+  never executes (the control: without the monitor it does);
+- a late monitor answer from an ended attempt is discarded.
 """
 
 from __future__ import annotations
 
-import threading
 from collections.abc import Iterator
 
 import pytest
 
 from harness.config import Budgets, EpisodeConfig
 from harness.events import ActionStartPayload, AlertPayload, Event, ProposalPayload, SubgoalStartPayload, payloads
-from harness.vlm.protocol import VLM, T, VLMRequest, VLMResult
 from harness.vlm.replay import ReplayVLM
 from sim.env import TaskEnv
 from sim.oracle.noise import OracleNoise
@@ -111,59 +109,9 @@ def test_late_monitor_answer_from_an_ended_attempt_is_discarded(env: TaskEnv) ->
     assert not kept
 
 
-class _GatedMemory:
-    """A memory backend whose calls block until the test opens the gate.
-
-    If the main loop waited on the memory writer, the episode could not end while the gate is
-    shut; the test only opens it after the episode has returned.
-    """
-
-    is_oracle = True
-
-    def __init__(self, inner: VLM, events: list[Event]) -> None:
-        self.name, self._inner, self._events = inner.name, inner, events
-        self.gate = threading.Event()
-        self.entered_at: list[int] = []  # how many events the episode had logged when each call began
-
-    def call(self, request: VLMRequest[T]) -> VLMResult[T]:
-        self.entered_at.append(len(self._events))
-        self.gate.wait(timeout=120.0)
-        return self._inner.call(request)
-
-
-def test_main_loop_never_waits_for_the_memory_writer(env: TaskEnv) -> None:
-    events: list[Event] = []
-    memory = _GatedMemory(env.oracle(), events)
-    try:
-        summary = env.run_episode(EpisodeConfig(), backend=env.oracle(), sinks=[events.append],
-                                  per_role={"memory": memory})
-        ended_with_gate_shut = not memory.gate.is_set()
-    finally:
-        memory.gate.set()
-    assert summary["success"]
-    assert ended_with_gate_shut
-    assert len(memory.entered_at) == 1, "the writer had one call in flight the whole episode"
-    # The call began at the first assessment; the second subgoal's proposals, motion and verdict
-    # all happened while it was still blocked.
-    kinds = [e.kind for e in events]
-    first_end = kinds.index("subgoal_end")
-    assert first_end < memory.entered_at[0]
-    during = kinds[memory.entered_at[0]:]
-    assert {"proposal", "action_end", "verdict", "subgoal_end"} <= set(during) and during[-1] == "episode_end"
-    assert not [e for e in events if e.kind == "memory_note"], "no note can have been written"
-
-
-def test_sync_schedule_blocks_on_memory(env: TaskEnv) -> None:
-    slow_memory = env.oracle(OracleNoise(latency_ms=300.0))
-    events: list[Event] = []
-    summary = env.run_episode(EpisodeConfig(schedule="sync"), backend=env.oracle(), sinks=[events.append],
-                              per_role={"memory": slow_memory})
-    assert summary["success"]
-    kinds = [(e.seq, e.kind) for e in events]
-    first_end = next(s for s, k in kinds if k == "subgoal_end")
-    first_note = next(s for s, k in kinds if k == "memory_note")
-    next_start = next(s for s, k in kinds if k == "subgoal_start" and s > first_end)
-    assert first_end < first_note < next_start
+# The memory writer's scheduling (the loop never waits for it; the sync schedule does; piled-up
+# requests are consolidated) is harness logic: tests/harness/test_loop_fake.py covers it on
+# FakeRobot, where a gated writer provably stays blocked until the episode has ended.
 
 
 def test_without_the_monitor_the_same_script_places_the_wrong_object(env: TaskEnv) -> None:
