@@ -75,10 +75,11 @@ def _find_close(data: bytes) -> tuple[int, str] | None:
     while i + 2 <= len(data):
         opcode, n = data[i] & 0x0F, data[i + 1] & 0x7F
         j = i + 2
-        if n == 126:
-            n, j = struct.unpack(">H", data[j:j + 2])[0], j + 2
-        elif n == 127:
-            n, j = struct.unpack(">Q", data[j:j + 8])[0], j + 8
+        width = {126: 2, 127: 8}.get(n, 0)
+        if j + width > len(data):  # the extended length has not all arrived yet
+            return None
+        if width:
+            n, j = struct.unpack(">H" if width == 2 else ">Q", data[j:j + width])[0], j + width
         if j + n > len(data):
             return None
         if opcode == 0x8:
