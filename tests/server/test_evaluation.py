@@ -13,7 +13,7 @@ from __future__ import annotations
 import pytest
 
 from harness.metrics import time_score
-from server.evaluation import ablation_table
+from server.evaluation import ABLATION_CONFIGS, ablation_table
 
 SEEDS = list(range(12))
 NOISE = "wrong_target=0.2,premature_done=0.1"
@@ -24,7 +24,18 @@ def test_time_score_matches_the_paper_example() -> None:
     assert time_score(50.0, 0.0) == 0.0
 
 
-@pytest.mark.slow
+def test_every_ablation_configuration_runs_and_is_aggregated() -> None:
+    """Each configuration once, on one seed (the ordering over many seeds is the sweep below)."""
+    configs = list(ABLATION_CONFIGS)
+    table, results = ablation_table([0], configs, NOISE)
+    assert [r["config"] for r in results] == configs and all(r["oracle"] for r in results)
+    assert set(table) == set(configs)
+    for name in configs:
+        assert table[name].episodes == 1 and table[name].mean_vlm_calls > 0, (name, table[name])
+    assert table["full"].success_pct == 100.0, table["full"]
+
+
+@pytest.mark.sweep
 def test_ablations_do_not_beat_the_full_harness() -> None:
     configs = ["full", "no-replan", "no-planner", "no-verifier", "no-monitor"]
     table, results = ablation_table(SEEDS, configs, NOISE)

@@ -1,4 +1,5 @@
-"""Every registered task: layouts are seeded and valid, and the oracle solves seeds 0-4 via the CLI."""
+"""Every registered task: layouts are seeded and valid, and the oracle solves it via the CLI (one
+seed per task in `make test`, seeds 0-4 in the `make test-all` sweep)."""
 
 from __future__ import annotations
 
@@ -34,19 +35,30 @@ def test_layouts_are_reproducible_and_do_not_overlap(task_id: str) -> None:
     assert task.layout(0) != task.layout(1)
 
 
+def _oracle_run_succeeds(task_id: str, seed: int, capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["run", task_id, "--backend", "oracle", "--seed", str(seed), "--json"]) == 0
+    out = capsys.readouterr().out.strip().splitlines()
+    summary = json.loads(out[-1])
+    for key in ("task", "seed", "success", "wall_time_s", "sim_time_s", "cycles", "vlm_calls", "failure"):
+        assert key in summary
+    assert summary["task"] == task_id and summary["seed"] == seed
+    assert summary["oracle"] is True and summary["backend"] == "oracle"
+    assert summary["success"] is True, f"{task_id} seed {seed}: {summary}"
+    assert summary["failure"] is None
+    if get_task(task_id).interventions:
+        # Scene-shift and prompt-shift tasks must actually have shifted: success counts only then.
+        assert summary["interventions"]["triggered"], f"{task_id} seed {seed}: no intervention fired"
+
+
 @pytest.mark.slow
+@pytest.mark.parametrize("task_id", TASK_IDS)
+def test_oracle_run_succeeds_on_one_seed(task_id: str, capsys: pytest.CaptureFixture[str]) -> None:
+    """Every task once in `make test`, the seeds spread over 0-4 across tasks."""
+    _oracle_run_succeeds(task_id, TASK_IDS.index(task_id) % 5, capsys)
+
+
+@pytest.mark.sweep
 @pytest.mark.parametrize("task_id", TASK_IDS)
 def test_oracle_run_succeeds_on_seeds_0_to_4(task_id: str, capsys: pytest.CaptureFixture[str]) -> None:
     for seed in range(5):
-        assert main(["run", task_id, "--backend", "oracle", "--seed", str(seed), "--json"]) == 0
-        out = capsys.readouterr().out.strip().splitlines()
-        summary = json.loads(out[-1])
-        for key in ("task", "seed", "success", "wall_time_s", "sim_time_s", "cycles", "vlm_calls", "failure"):
-            assert key in summary
-        assert summary["task"] == task_id and summary["seed"] == seed
-        assert summary["oracle"] is True and summary["backend"] == "oracle"
-        assert summary["success"] is True, f"{task_id} seed {seed}: {summary}"
-        assert summary["failure"] is None
-        if get_task(task_id).interventions:
-            # Scene-shift and prompt-shift tasks must actually have shifted: success counts only then.
-            assert summary["interventions"]["triggered"], f"{task_id} seed {seed}: no intervention fired"
+        _oracle_run_succeeds(task_id, seed, capsys)
