@@ -11,19 +11,9 @@ from __future__ import annotations
 from collections.abc import Callable, Mapping
 from typing import Any
 
-from pydantic import BaseModel, TypeAdapter
-
-from harness.event_payloads import EventPayload
+from harness.event_payloads import PAYLOAD_MODELS
 
 LEGACY_VERSION = 1
-_PAYLOAD: TypeAdapter[EventPayload] = TypeAdapter(EventPayload)
-
-
-def _payload_model(kind: str) -> type[BaseModel] | None:
-    for model in EventPayload.__args__[0].__args__:  # type: ignore[attr-defined]
-        if model.model_fields["kind"].default == kind:
-            return model  # type: ignore[no-any-return]
-    return None
 
 
 def _alert_v1(p: dict[str, Any]) -> dict[str, Any]:
@@ -41,7 +31,7 @@ def upgrade_v1(kind: str, payload: Mapping[str, Any]) -> dict[str, Any]:
     rename = _V1_RENAMES.get(kind)
     if rename is not None:
         p = rename(p)
-    model = _payload_model(kind)
+    model = PAYLOAD_MODELS.get(kind)
     if model is None:
         return p
     return {k: v for k, v in p.items() if k in model.model_fields}

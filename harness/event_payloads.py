@@ -8,7 +8,7 @@ Every model refuses unknown fields: a misspelt field is an error where it is emi
 
 from __future__ import annotations
 
-from typing import Annotated, Literal, Union
+from typing import Annotated, Literal, Union, get_args
 
 from pydantic import BaseModel, ConfigDict, Field
 
@@ -287,3 +287,8 @@ EventPayload = Annotated[
     ],
     Field(discriminator="kind"),
 ]
+
+PAYLOAD_MODELS: dict[str, type[BaseModel]] = {
+    model.model_fields["kind"].default: model for model in get_args(get_args(EventPayload)[0])
+}
+"""Each kind's payload model, by kind."""

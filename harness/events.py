@@ -20,6 +20,7 @@ from pydantic import BaseModel, ConfigDict, model_validator
 
 from harness.event_legacy import UPGRADES
 from harness.event_payloads import (
+    PAYLOAD_MODELS,
     ActionEndPayload,
     ActionStartPayload,
     AlertPayload,
@@ -208,10 +209,11 @@ class EventLog:
 
 
 __all__ = [
-    "EVENT_KINDS", "EVENT_SCHEMA_VERSION", "ActionEndPayload", "ActionStartPayload", "AlertPayload", "BodyPose",
-    "EpisodeEndPayload", "EpisodeStartPayload", "Event", "EventKind", "EventLog", "EventPayload", "EventSchemaError",
-    "EventSink", "FramePayload", "GeomType", "InterventionPayload", "MemoryNotePayload", "OperatorCommandPayload", "PixelBox",
-    "PlanPayload", "PlannedSubgoal", "PromptChangePayload", "ProposalPayload", "ProposalRejectedPayload", "Ray",
-    "SceneBody", "SceneCamera", "SceneDescriptionPayload", "SceneGeom", "ScenePosesPayload", "SubgoalEndPayload",
-    "SubgoalStartPayload", "TargetEstimatePayload", "VLMCallPayload", "VerdictPayload", "VerdictSource", "parse_event", "payloads",
+    "EVENT_KINDS", "EVENT_SCHEMA_VERSION", "PAYLOAD_MODELS", "ActionEndPayload", "ActionStartPayload",
+    "AlertPayload", "BodyPose", "EpisodeEndPayload", "EpisodeStartPayload", "Event", "EventKind", "EventLog",
+    "EventPayload", "EventSchemaError", "EventSink", "FramePayload", "GeomType", "InterventionPayload",
+    "MemoryNotePayload", "OperatorCommandPayload", "PixelBox", "PlanPayload", "PlannedSubgoal",
+    "PromptChangePayload", "ProposalPayload", "ProposalRejectedPayload", "Ray", "SceneBody", "SceneCamera",
+    "SceneDescriptionPayload", "SceneGeom", "ScenePosesPayload", "SubgoalEndPayload", "SubgoalStartPayload",
+    "TargetEstimatePayload", "VLMCallPayload", "VerdictPayload", "VerdictSource", "parse_event", "payloads",
 ]

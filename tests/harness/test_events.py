@@ -21,6 +21,7 @@ from pydantic import ValidationError
 from harness.events import (
     EVENT_KINDS,
     EVENT_SCHEMA_VERSION,
+    PAYLOAD_MODELS,
     AlertPayload,
     EpisodeEndPayload,
     Event,
@@ -73,11 +74,12 @@ def test_nothing_is_recorded_or_sent_after_close() -> None:
 
 
 def test_every_kind_has_exactly_one_payload_model() -> None:
+    assert sorted(PAYLOAD_MODELS) == sorted(EVENT_KINDS) and len(PAYLOAD_MODELS) == len(EVENT_KINDS)
     kinds = {r["kind"] for r in v1_records()}
     assert kinds == set(EVENT_KINDS), "the fixture covers every kind"
     for kind in EVENT_KINDS:
         record = next(r for r in v1_records() if r["kind"] == kind)
-        assert type(parse_event(record).payload).model_fields["kind"].default == kind
+        assert type(parse_event(record).payload) is PAYLOAD_MODELS[kind]
 
 
 def test_emit_takes_a_payload_model_and_the_event_takes_its_kind() -> None:
