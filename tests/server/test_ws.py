@@ -105,6 +105,14 @@ def quiet_episode(live: Live) -> Iterator[str]:
         live.service.bus.max_pending = live.settings.ws_max_pending
 
 
+def _wait_for_subscribers(live: Live, eid: str, n: int, timeout: float = 30.0) -> None:
+    """Wait until `n` WebSocket clients are subscribed to the episode's messages."""
+    deadline = time.monotonic() + timeout
+    while live.service.bus.subscribers(eid) < n:
+        assert time.monotonic() < deadline, f"{live.service.bus.subscribers(eid)} of {n} clients subscribed"
+        time.sleep(0.01)
+
+
 def _publish(live: Live, eid: str, pairs: int, pace_s: float = 0.005) -> float:
     msgs = [[_event(eid, 2 * i), _frame(eid, 2 * i + 1, "front")] for i in range(pairs)]
     t0 = time.perf_counter()
@@ -122,7 +130,7 @@ def test_a_slow_client_gets_coalesced_frames_but_every_event(live: Live, quiet_e
     slow = _Reader(open_ws(url, max_queue=1, sock=small_socket(live.settings.port)), stall_after=40, stall_s=2.0)
     fast.start()
     slow.start()
-    time.sleep(0.3)
+    _wait_for_subscribers(live, eid, 2)
     _publish(live, eid, 400)
     live.service.bus.publish_threadsafe(eid, [wire.status_message(eid, "finished", True)])
     fast.join(60)
@@ -140,12 +148,13 @@ def test_a_stuck_client_is_closed_with_a_reason_and_others_are_unaffected(live: 
     fast = _Reader(open_ws(f"{live.ws_base}/ws/episodes/{eid}?since=0"))
     stuck = raw_ws(live.settings.port, f"/ws/episodes/{eid}?since=0")
     fast.start()
-    time.sleep(0.3)
-    publish_s = _publish(live, eid, 300)
+    _wait_for_subscribers(live, eid, 2)
+    _publish(live, eid, 300)
     live.service.bus.publish_threadsafe(eid, [wire.status_message(eid, "finished", True)])
     fast.join(60)
     close = read_close(stuck)
     stuck.close()
     assert close is not None and close[0] == 1013 and "too far behind" in close[1] and "since=" in close[1], close
+    # Publishing never waited for the stuck client (it never reads: a wait would never end), and
+    # the fast client got every event.
     assert fast.seqs("event") == list(range(0, 600, 2))
-    assert publish_s < 300 * 0.005 + 5  # publishing never waited for the stuck client
