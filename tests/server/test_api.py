@@ -12,6 +12,7 @@ import cv2
 import numpy as np
 import pytest
 
+from harness.events import EVENT_SCHEMA_VERSION, FramePayload, parse_event, payloads
 from server.cli import main as cli_main
 from tests.server.live import SLOW_ORACLE, TASK, Live, live_server
 
@@ -51,9 +52,11 @@ def test_finished_episode_results_events_and_frames(live: Live, finished: dict) 
     rest = live.http.get(f"/episodes/{eid}/events", params={"since": 10, "limit": 5000}).json()
     assert [e["seq"] for e in rest["events"]] == list(range(10, n)) and not rest["more"]
     assert rest["events"][-1]["kind"] == "episode_end"
-    frame_events = [e for e in page["events"] + rest["events"] if e["kind"] == "frame"]
-    first = frame_events[0]
-    r = live.http.get(f"/episodes/{eid}/frames/{first['seq']}", params={"camera": first["payload"]["camera"]})
+    events = [parse_event(e) for e in page["events"] + rest["events"]]  # the served records are typed events
+    assert all(e.schema_version == EVENT_SCHEMA_VERSION for e in events)
+    first = next(e for e in events if isinstance(e.payload, FramePayload))
+    assert isinstance(first.payload, FramePayload)
+    r = live.http.get(f"/episodes/{eid}/frames/{first.seq}", params={"camera": first.payload.camera})
     assert r.status_code == 200 and r.headers["content-type"] == "image/jpeg"
     img = cv2.imdecode(np.frombuffer(r.content, np.uint8), cv2.IMREAD_COLOR)
     assert img.shape == (240, 320, 3)
@@ -65,7 +68,7 @@ def test_finished_episode_results_events_and_frames(live: Live, finished: dict) 
         from server.store import FrameRow
 
         kept = s.scalar(select(func.count()).where(FrameRow.episode_id == eid))
-    assert 0 < kept <= len(frame_events)  # keyframes, not necessarily every frame
+    assert 0 < kept <= len(payloads(events, FramePayload))  # keyframes, not necessarily every frame
 
 
 def test_list_and_filter_jobs_and_episodes(live: Live, finished: dict) -> None:
