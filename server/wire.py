@@ -20,7 +20,6 @@ import json
 from typing import Any
 
 from harness.events import Event
-
 from harness.status import TERMINAL_STATUSES
 
 TERMINAL = TERMINAL_STATUSES
