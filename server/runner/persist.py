@@ -8,7 +8,9 @@ import threading
 from collections.abc import Callable
 from typing import Any
 
-from harness.events import Event, parse_event
+from pydantic import ValidationError
+
+from harness.events import Event, EventSchemaError, parse_event
 from server import wire
 from server.store import Store
 
@@ -64,7 +66,11 @@ class Persister:
 
         for ep_id, kind, data in batch:
             if kind == "event":
-                event = parse_event(data)
+                try:
+                    event = parse_event(data)
+                except (ValidationError, EventSchemaError) as err:  # one bad record costs itself, not the batch
+                    log.error("dropping an unreadable event from %s (seq %s): %s", ep_id, data.get("seq"), err)
+                    continue
                 events.append(event)
                 out.setdefault(ep_id, []).append(wire.event_message(event))
             elif kind == "frame":
