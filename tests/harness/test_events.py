@@ -38,7 +38,7 @@ from harness.events import (
     parse_event,
     payloads,
 )
-from harness.vlm.replay import records_from_events
+from harness.vlm.replay import load_records, records_from_events
 
 V1_LOG = Path(__file__).parent / "data" / "events_v1.jsonl"
 
@@ -169,3 +169,4 @@ def test_replay_records_come_from_the_vlm_calls_of_an_old_log() -> None:
     assert json.loads(records[0]["raw_text"])["subgoals"][0]["target"] == "mug"
     typed = records_from_events([parse_event(r) for r in v1_records()])
     assert typed == records
+    assert load_records(V1_LOG) == records  # `--replay-from` an old event log file
