@@ -17,8 +17,8 @@ from harness.alerts import AlertCategory, AlertLevel
 from harness.config import EpisodeConfig
 from harness.result import EpisodeResult
 from harness.robot import OutcomeStatus
+from harness.state import Vec3
 
-Vec3 = tuple[float, float, float]
 Quat = tuple[float, float, float, float]  # w, x, y, z
 RGBA = tuple[float, float, float, float]
 PixelBox = tuple[float, float, float, float]  # x0, y0, x1, y1 in pixels
@@ -242,12 +242,14 @@ class ScenePosesPayload(_Strict):
 
 
 class TargetEstimatePayload(_Strict):
-    """The Locator's boxes per camera and, when `located`, the triangulated target."""
+    """The Locator's boxes of the target per camera and, when `located`, the triangulated target.
+    `other_labels` are what else the Locator reported (context, never used as the target)."""
 
     kind: Literal["target_estimate"] = "target_estimate"
     label: str
     located: bool
     boxes: dict[str, PixelBox] = Field(default_factory=dict)
+    other_labels: list[str] = Field(default_factory=list)
     position_mm: Vec3 | None = None
     uncertainty_mm: float | None = None
     disagreement_mm: float | None = None
