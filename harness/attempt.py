@@ -19,7 +19,6 @@ from harness.events import (
     Ray,
     TargetEstimatePayload,
 )
-from harness.grounding import locate
 from harness.monitor import AttemptMonitor
 from harness.operator import OperatorChannel
 from harness.robot import ActionOutcome, CancelToken
@@ -28,6 +27,7 @@ from harness.roles.locator import Detections, locator_request
 from harness.roles.planner import Subgoal
 from harness.state import Observation
 from harness.status import EndStatus, FailureReason
+from harness.targeting import TargetTracker, split_detections
 from harness.vlm.protocol import T, VLMRequest
 
 AttemptEndReason = str  # "done" | "cycle_budget" | "corrections" | "monitor_stop" | "prompt_change"
@@ -50,7 +50,7 @@ class Attempt:
                  monitor: AttemptMonitor | None) -> None:
         self.ep, self.subgoal, self.index, self.attempt, self.monitor = episode, subgoal, index, attempt, monitor
         self.history: list[CycleRecord] = []
-        self.target_hint = ""
+        self.target = TargetTracker(subgoal.target, relocate_every=episode.config.relocate_every_cycles)
 
     def run(self) -> AttemptEnd:
         ep, budgets = self.ep, self.ep.config.budgets
@@ -59,7 +59,6 @@ class Attempt:
             self.monitor.start()
         try:
             refusals = 0
-            located_for = -1
             for _ in range(budgets.cycles_per_attempt):
                 ep.check_budgets()
                 if ep.operator.has_prompt():
@@ -69,12 +68,12 @@ class Attempt:
                 ep.cycles += 1
                 now = ep.observe()
                 alerts = self.monitor.evidence() if self.monitor else []
-                if self.subgoal.target and (located_for < 0 or len(alerts) > located_for):
-                    self._locate(now)
-                    located_for = len(alerts)
+                if self.target.needs_locating(ep.cycles, len(alerts)):
+                    self._locate(now, len(alerts))
                 proposal: Proposal = ep.call(executor_request(
-                    ep.instruction, self.subgoal, now, self.history, ep.config.envelope, target_hint=self.target_hint,
-                    memory_note=ep.memory_note(), evidence=ep.evidence + alerts, history_len=ep.config.history_len))
+                    ep.instruction, self.subgoal, now, self.history, ep.config.envelope,
+                    target=self.target.view(now.state.tool_pos_mm), memory_note=ep.memory_note(),
+                    evidence=ep.evidence + alerts, history_len=ep.config.history_len))
                 ep.log.emit(ProposalPayload(index=self.index, attempt=self.attempt, cycle=ep.cycles, proposal=proposal))
                 record, refused, cancel_reason = self._execute(proposal)
                 self.history.append(record)
@@ -102,19 +101,19 @@ class Attempt:
         changed = bool(self.monitor and any(a.category == "scene_changed" for a in self.monitor.alerts))
         return AttemptEnd(reason, claim, before, self.ep.observe(), alerts, changed)
 
-    def _locate(self, obs: Observation) -> None:
+    def _locate(self, obs: Observation, alerts: int) -> None:
         ep = self.ep
         cams = {name: f.camera for name, f in obs.frames.items()}
-        fixed = tuple(n for n, c in cams.items() if c.mounted == "fixed")
-        detections: Detections = ep.call(locator_request(self.subgoal.target, obs, fixed))
-        boxes = {d.camera: d.box for d in detections.detections if d.camera in cams}
-        estimate = locate(self.subgoal.target, boxes, cams, obs.frames)
+        asked = tuple(sorted(cams, key=lambda n: (cams[n].mounted != "fixed", n)))  # fixed views, then the wrist
+        detections: Detections = ep.call(locator_request(self.subgoal.target, obs, asked))
+        reading = split_detections(self.subgoal.target, detections, cams)
+        estimate = self.target.update(ep.cycles, alerts, reading, obs)
+        boxes = reading.target_boxes
         if estimate is None:
-            self.target_hint = f"{self.subgoal.target}: not located in the camera views"
-            ep.log.emit(TargetEstimatePayload(label=self.subgoal.target, located=False, boxes=boxes))
+            ep.log.emit(TargetEstimatePayload(label=self.subgoal.target, located=False, boxes=boxes,
+                                              other_labels=list(reading.other_labels)))
             return
-        self.target_hint = estimate.describe(obs.state.tool_pos_mm)
-        ep.log.emit(TargetEstimatePayload(
+        ep.log.emit(TargetEstimatePayload(other_labels=list(reading.other_labels),
             label=estimate.label, located=True, position_mm=estimate.position_mm, uncertainty_mm=estimate.uncertainty_mm,
             disagreement_mm=estimate.disagreement_mm, method=estimate.method, views=estimate.views, boxes=boxes,
             rays=[Ray(camera=c, origin=o, direction=d) for c, o, d in estimate.rays]))

@@ -33,6 +33,9 @@ class EpisodeConfig(BaseModel):
     ablations: frozenset[str] = frozenset()
     schedule: Schedule = "concurrent"
     history_len: int = Field(default=6, ge=1)
+    relocate_every_cycles: int = Field(default=0, ge=0, description=(
+        "ask the Locator again every N executor cycles (0: only at an attempt's start and after a "
+        "Monitor alert); set it for scenes that move on their own"))
     keyframe_every_cycle: bool = True
 
     @field_validator("ablations")

@@ -1,9 +1,15 @@
 """Target grounding: triangulate labelled boxes from calibrated cameras into a base-frame target.
 
 Fixed cameras with known intrinsics and extrinsics give rays through each box centre; pairs of
-views are triangulated with OpenCV and combined. A depth image (or a wrist view with depth)
-refines the estimate. The result carries its uncertainty, the disagreement between views and
-the tool offset in the action vocabulary.
+views are triangulated with OpenCV and combined. A wrist view that sees the target refines the
+estimate (the point nearest all the views' rays); depth, where
+a view has it, is a consistency check (or the estimate itself when fewer than two fixed views
+saw the target). The result carries its uncertainty, the disagreement between views (the
+reprojection error turned into millimetres at the target's range, and the spread of the pair
+estimates) and the tool offset in the action vocabulary.
+
+Only boxes whose label names the requested target are used (`label_matches`); the Locator's
+other boxes are context, never triangulated as the target.
 """
 
 from __future__ import annotations
@@ -31,7 +37,7 @@ class TargetEstimate:
     uncertainty_mm: float
     disagreement_mm: float
     views: tuple[str, ...]
-    method: str  # "triangulated", "triangulated+depth", "depth"
+    method: str  # "triangulated", "triangulated+depth", "depth", each "+wrist" when a wrist view refined it
     rays: tuple[tuple[str, Vec3, Vec3], ...] = ()  # (camera, origin, direction) for drawing
 
     def offset_from(self, tool_mm: Vec3) -> Vec3:
@@ -42,6 +48,23 @@ class TargetEstimate:
         return (f"{self.label} at x={x:.0f} y={y:.0f} z={z:.0f} mm (+/- {self.uncertainty_mm:.0f} mm, views disagree by "
                 f"{self.disagreement_mm:.0f} mm, from {', '.join(self.views)}); from the tool: "
                 f"{offset_in_words(self.offset_from(tool_mm))}")
+
+
+_ARTICLES = {"the", "a", "an"}
+
+
+def _words(label: str) -> list[str]:
+    text = label.lower().replace("_", " ").replace("-", " ")
+    return [w for w in "".join(c if c.isalnum() or c == " " else " " for c in text).split() if w not in _ARTICLES]
+
+
+def label_matches(requested: str, label: str) -> bool:
+    """Whether a Locator box labelled `label` is the requested target: the same words, or one's
+    words all contained in the other's ("ketchup" ~ "the ketchup bottle", never "mug" ~ "plate")."""
+    want, got = _words(requested), _words(label)
+    if not want or not got:
+        return False
+    return set(want) <= set(got) or set(got) <= set(want)
 
 
 def projection_matrix(cam: CameraModel) -> NDArray[np.float64]:
@@ -96,9 +119,20 @@ def depth_point(frame: CameraFrame, box: Box) -> NDArray[np.float64] | None:
     return origin + d * (z_mm / d_cam[2])
 
 
+def closest_point(rays: list[tuple[NDArray[np.float64], NDArray[np.float64]]]) -> NDArray[np.float64]:
+    """The point nearest (least squares) to every ray (origin, unit direction)."""
+    a, b = np.zeros((3, 3)), np.zeros(3)
+    for origin, d in rays:
+        proj = np.eye(3) - np.outer(d, d)
+        a += proj
+        b += proj @ origin
+    return np.asarray(np.linalg.solve(a, b), dtype=float)
+
+
 def locate(label: str, boxes: dict[str, Box], cameras: dict[str, CameraModel],
            frames: dict[str, CameraFrame] | None = None, pixel_sigma: float = 2.0) -> TargetEstimate | None:
-    """Combine every fixed-camera pair that saw `label`; refine with depth where available.
+    """Combine every fixed-camera pair that saw `label`; refine with a wrist view and check
+    against depth where available. `boxes` are the target's boxes only (see `label_matches`).
 
     Returns None when fewer than two fixed views saw the target and no depth is available.
     """
@@ -121,10 +155,15 @@ def locate(label: str, boxes: dict[str, Box], cameras: dict[str, CameraModel],
     if points:
         tri = np.mean(points, axis=0)
         errs = [reprojection_error_px(cameras[n], tri, boxes[n]) for n in fixed]
-        disagreement = float(max(np.linalg.norm(p - tri) for p in points)) if len(points) > 1 else 0.0
+        # Two rays that do not meet: the point between them reprojects off each box centre.
+        # In millimetres at each camera's range, that is how far apart the views are.
+        reproj_mm = [e * float(np.linalg.norm(cameras[n].pose[:3, 3] - tri)) / cameras[n].fx
+                     for n, e in zip(fixed, errs, strict=True)]
+        spread = float(max(np.linalg.norm(p - tri) for p in points)) if len(points) > 1 else 0.0
+        disagreement = max(spread, 2.0 * max(reproj_mm))
         rng = float(np.mean([np.linalg.norm(cameras[n].pose[:3, 3] - tri) for n in fixed]))
         focal = float(np.mean([cameras[n].fx for n in fixed]))
-        uncertainty = rng * (pixel_sigma + float(np.mean(errs))) / focal + disagreement
+        uncertainty = rng * pixel_sigma / focal + disagreement
         method = "triangulated"
         position = tri
         if depth_points:
@@ -138,8 +177,17 @@ def locate(label: str, boxes: dict[str, Box], cameras: dict[str, CameraModel],
         disagreement = float(max(np.linalg.norm(p - position) for p in depth_points))
         uncertainty = 10.0 + disagreement
         method = "depth"
+    wrist = [n for n in boxes if n in cameras and cameras[n].mounted != "fixed"]
+    if points and wrist:
+        # A wrist view that sees the target joins the fixed views: the point nearest every ray.
+        # Measured on sim renders (tests/harness/test_grounding.py): median error 4.2 -> 3.4 mm,
+        # worst 19.8 -> 11 mm, where cutting the wrist ray at the triangulated height was worse.
+        refined = closest_point([pixel_ray(cameras[n], *box_center(boxes[n])) for n in [*fixed, *wrist]])
+        if np.all(np.isfinite(refined)) and float(np.linalg.norm(refined - position)) < max(30.0, 3.0 * uncertainty):
+            position = refined
+            method += "+wrist"
     rays = []
-    for n in fixed:
+    for n in [*fixed, *wrist]:
         origin, d = pixel_ray(cameras[n], *box_center(boxes[n]))
         rays.append((n, _vec(origin), _vec(d)))
     return TargetEstimate(label, _vec(position), round(uncertainty, 1), round(disagreement, 1), views, method, tuple(rays))

@@ -12,6 +12,7 @@ from typing import Literal
 from pydantic import BaseModel, ConfigDict
 
 from harness.roles.subgoal import Subgoal
+from harness.state import RobotState, Vec3
 
 
 class _Input(BaseModel):
@@ -32,10 +33,36 @@ class ReplannerInput(_Input):
     previous_instruction: str = ""
 
 
+class TargetView(_Input):
+    """What grounding says about the subgoal's target, as the Executor is told it this cycle.
+
+    `offset_mm` is target minus tool, from the tool pose measured for this cycle (never a pose
+    from an earlier cycle). `located` is False when the Locator's boxes could not be turned
+    into a position (fewer than two views, no depth); the position fields are then None.
+    """
+
+    label: str
+    located: bool
+    position_mm: Vec3 | None = None
+    offset_mm: Vec3 | None = None
+    uncertainty_mm: float | None = None
+    disagreement_mm: float | None = None
+    views: tuple[str, ...] = ()
+    cycle_located: int = 0
+    """The executor cycle whose images the estimate comes from."""
+
+
 class ExecutorInput(_Input):
+    """Everything the Executor's prompt states, as fields: a backend that acts on these (the
+    perception-mode oracle) knows exactly what a model is told, nothing more."""
+
     role: Literal["executor"] = "executor"
     instruction: str
     subgoal: Subgoal
+    robot: RobotState
+    target: TargetView | None = None
+    memory_note: str = ""
+    evidence: tuple[str, ...] = ()
     history: tuple[str, ...] = ()
     last_error: str = ""
 
@@ -59,11 +86,6 @@ class VerifierInput(_Input):
     instruction: str
     subgoal: Subgoal | None = None
 
-    @property
-    def task_level(self) -> bool:
-        """True for the task-level completion check (no subgoal)."""
-        return self.subgoal is None
-
 
 class MemoryInput(_Input):
     role: Literal["memory"] = "memory"
@@ -77,5 +99,3 @@ class LocatorInput(_Input):
     target: str
     cameras: tuple[str, ...] = ()
 
-
-RoleInput = PlannerInput | ReplannerInput | ExecutorInput | MonitorInput | VerifierInput | MemoryInput | LocatorInput

@@ -86,3 +86,31 @@ def test_depth_only_estimate_and_tool_offset_words() -> None:
         assert abs(x - 450.0) <= 40.5 and abs(y + 100.0) <= 28.0 and -3.0 <= z <= 38.0
         words = est.describe(obs.state.tool_pos_mm)
         assert "mm right" in words and "mm down" in words and "forward" not in words.split("tool:")[1]
+
+
+def test_a_wrist_view_that_sees_the_target_refines_the_estimate() -> None:
+    """Objects seen by both fixed cameras and the wrist: the estimate uses all three views, and
+    over the sample it is no worse than the fixed pair alone (median and worst case)."""
+    fixed_err, wrist_err = [], []
+    for task, seed in itertools.product(list_tasks("pick_place")[:4], range(2)):
+        with SimRobot(task.layout(seed)) as robot:
+            obs = robot.observe()
+            cams = {n: f.camera for n, f in obs.frames.items()}
+            for name, o in robot.snapshot().objects.items():
+                if o.kind != "object":
+                    continue
+                found = locate_boxes(robot.segmentation, name, list(cams))["detections"]
+                boxes = {d["camera"]: tuple(d["box"]) for d in found}
+                fixed = {c: b for c, b in boxes.items() if cams[c].mounted == "fixed"}
+                if len(fixed) < 2 or "wrist" not in boxes:
+                    continue
+                pair = locate(name, fixed, cams)  # type: ignore[arg-type]
+                three = locate(name, boxes, cams)  # type: ignore[arg-type]
+                assert pair is not None and three is not None and three.method == "triangulated+wrist"
+                assert len(three.rays) == 3
+                truth = bbox_centre_mm(o)
+                fixed_err.append(math.dist(pair.position_mm, truth))
+                wrist_err.append(math.dist(three.position_mm, truth))
+    assert len(wrist_err) >= 8, f"only {len(wrist_err)} objects in all three views"
+    assert float(np.median(wrist_err)) <= float(np.median(fixed_err)) + 0.5
+    assert max(wrist_err) <= max(fixed_err) + 0.5
