@@ -4,6 +4,11 @@ Version 1 (no `schema_version` in the record; the store's column default) differ
 
 * `alert`: the attempt key was `attempt` (a string "subgoal.attempt.replans"); now `attempt_key`;
 * payloads were free-form, so fields that nothing defines (from earlier code) are dropped.
+
+A change that old records no longer validate against (a renamed or removed payload field, or one
+in a model a payload embeds: `EpisodeConfig`, `Proposal`, `EpisodeResult`) bumps
+`EVENT_SCHEMA_VERSION` and adds the upgrade from the previous version to `UPGRADES`;
+`tests/harness/data/events_v1.jsonl` (a schema-1 log) fails the events tests until it does.
 """
 
 from __future__ import annotations
