@@ -9,7 +9,7 @@ what is allowed, so it can be sent back as a correction request.
 from __future__ import annotations
 
 import math
-from typing import Annotated, Literal, Union, get_args
+from typing import Annotated, Any, Literal, Union, get_args, get_origin
 
 from pydantic import BaseModel, ConfigDict, Field, TypeAdapter, ValidationError, field_validator, model_validator
 
@@ -24,8 +24,17 @@ ROTATE_DIRECTIONS: tuple[str, ...] = get_args(RotateDirection)
 AXES: tuple[str, ...] = get_args(Axis)
 
 
+def _type_required(schema: dict[str, Any]) -> None:
+    """An action's `type` is its union tag: a model must always send it (the default exists only
+    for constructing actions in Python), so the JSON schema lists it as required."""
+    if "type" in schema.get("properties", {}):
+        required = schema.setdefault("required", [])
+        if "type" not in required:
+            required.insert(0, "type")
+
+
 class _Strict(BaseModel):
-    model_config = ConfigDict(extra="forbid", frozen=True)
+    model_config = ConfigDict(extra="forbid", frozen=True, json_schema_extra=_type_required)
 
 
 def _finite(value: float, name: str) -> float:
@@ -147,7 +156,15 @@ _HINTS = {
 }
 
 
-def format_validation_error(err: ValidationError, what: str) -> str:
+def _allowed_values(schema: type[BaseModel] | None, loc: tuple[int | str, ...]) -> list[str]:
+    """The closed set of values of a top-level Literal field of `schema`, if it has one."""
+    if schema is None or len(loc) != 1 or not isinstance(loc[0], str) or loc[0] not in schema.model_fields:
+        return []
+    annotation = schema.model_fields[loc[0]].annotation
+    return [repr(v) for v in get_args(annotation)] if get_origin(annotation) is Literal else []
+
+
+def format_validation_error(err: ValidationError, what: str, schema: type[BaseModel] | None = None) -> str:
     """Render a pydantic error as a short correction request listing the allowed values.
 
     The one formatter for every answer that goes back to a model (the Executor's refused
@@ -161,6 +178,9 @@ def format_validation_error(err: ValidationError, what: str) -> str:
         msg = e["msg"]
         if e["type"] == "extra_forbidden":
             msg = f"{msg} (a field the schema does not have: remove it)"
+        allowed = _allowed_values(schema, tuple(e["loc"])) if e["type"] == "missing" else []
+        if allowed:
+            msg = f"{msg}; allowed values: {', '.join(allowed)}"
         lines.append(f"- {loc}: {msg}")
         for part in e["loc"]:
             if isinstance(part, str) and part in _HINTS:

@@ -11,7 +11,7 @@ from harness.vlm.protocol import VLMRequest
 
 
 class Detection(BaseModel):
-    model_config = ConfigDict(extra="ignore")
+    model_config = ConfigDict(extra="forbid")
 
     camera: str
     label: str
@@ -26,9 +26,9 @@ class Detection(BaseModel):
 
 
 class Detections(BaseModel):
-    model_config = ConfigDict(extra="ignore")
+    model_config = ConfigDict(extra="forbid")
 
-    detections: list[Detection] = Field(default_factory=list, max_length=16)
+    detections: list[Detection] = Field(max_length=32, description="one box per image the object is seen in; [] if none")
 
 
 LOCATOR = RoleSpec(name="locator", prompt="locator", schema=Detections)

@@ -10,7 +10,7 @@ from harness.vlm.protocol import VLMRequest
 
 
 class MemoryNote(BaseModel):
-    model_config = ConfigDict(extra="ignore")
+    model_config = ConfigDict(extra="forbid")
 
     note: str = Field(min_length=1, max_length=2000)
     facts: list[str] = Field(default_factory=list, max_length=20)

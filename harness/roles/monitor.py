@@ -15,10 +15,10 @@ from harness.vlm.protocol import VLMRequest
 class MonitorReport(BaseModel):
     """What a monitor may say. It has no action field: it cannot start or replace a motion."""
 
-    model_config = ConfigDict(extra="ignore")
+    model_config = ConfigDict(extra="forbid")
 
-    level: AlertLevel = "none"
-    category: AlertCategory = "none"
+    level: AlertLevel
+    category: AlertCategory
     message: str = ""
 
 

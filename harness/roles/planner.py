@@ -14,7 +14,7 @@ __all__ = ["PLANNER", "Plan", "Subgoal", "planner_request"]
 
 
 class Plan(BaseModel):
-    model_config = ConfigDict(extra="ignore")
+    model_config = ConfigDict(extra="forbid")
 
     subgoals: list[Subgoal] = Field(min_length=1, max_length=10)
     rationale: str = ""

@@ -8,7 +8,7 @@ from pydantic import BaseModel, ConfigDict, Field
 class Subgoal(BaseModel):
     """One intended state change with its target and an observable success criterion."""
 
-    model_config = ConfigDict(extra="ignore")
+    model_config = ConfigDict(extra="forbid")
 
     description: str = Field(min_length=1)
     target: str = ""

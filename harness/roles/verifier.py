@@ -12,7 +12,7 @@ from harness.vlm.protocol import VLMRequest
 
 
 class Verdict(BaseModel):
-    model_config = ConfigDict(extra="ignore")
+    model_config = ConfigDict(extra="forbid")
 
     success: bool
     reason: str = ""

@@ -262,4 +262,4 @@ def parse_answer(schema: type[T], text: str, finish_reason: str | None) -> T:
     try:
         return schema.model_validate(obj)
     except ValidationError as exc:
-        raise Malformed(clip(format_validation_error(exc, f"{schema.__name__} answer"))) from None
+        raise Malformed(clip(format_validation_error(exc, f"{schema.__name__} answer", schema))) from None
