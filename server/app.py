@@ -15,6 +15,8 @@ from server.bus import EventBus
 from server.dashboard import start_for as start_dashboard
 from server.errors import Conflict, NotFound
 from server.http import errors as http_errors
+from server.http import redact
+from server.http.guard import RequestGuard
 from server.limits import BodyLimit
 from server.routes import catalog, dashboard, episodes, jobs, outcome, ws
 from server.runner import JobRunner
@@ -79,4 +81,6 @@ def create_app(settings: Settings | None = None) -> FastAPI:
 
     http_errors.install(app)
     app.add_middleware(BodyLimit, max_bytes=settings.max_body_bytes)
+    app.add_middleware(RequestGuard, settings=settings)  # outermost: Host and cross-site checks first
+    redact.install()
     return app

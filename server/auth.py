@@ -9,13 +9,14 @@ from __future__ import annotations
 
 import secrets
 from typing import Annotated, Literal
-from urllib.parse import urlsplit
 
 from fastapi import Depends, HTTPException, Request, WebSocket
 from fastapi.security import HTTPAuthorizationCredentials, HTTPBearer
 
-from server.settings import LOOPBACK_HOSTS, Settings
+from server.http.guard import origin_ok
+from server.settings import Settings
 
+__all__ = ["COOKIE", "Role", "operator", "origin_ok", "role_for", "viewer", "websocket_role"]
 Role = Literal["viewer", "operator"]
 COOKIE = "motormind_token"
 _bearer = HTTPBearer(auto_error=False, description="the operator or viewer token")
@@ -49,20 +50,6 @@ def operator(role: Annotated[Role, Depends(viewer)]) -> Role:
     if role != "operator":
         raise HTTPException(403, "this needs the operator token; a viewer may read and stop")
     return role
-
-
-def origin_ok(settings: Settings, origin: str | None, host_header: str | None) -> bool:
-    """No Origin (a non-browser client) is fine; a browser's must be this server or an allowed one."""
-    if not origin:
-        return True
-    if origin in settings.allowed_origins:
-        return True
-    parts = urlsplit(origin)
-    if parts.scheme not in ("http", "https"):
-        return False
-    if host_header and parts.netloc == host_header:
-        return True
-    return parts.hostname in LOOPBACK_HOSTS and parts.port in (settings.port, settings.dashboard_port)
 
 
 def websocket_role(ws: WebSocket, settings: Settings) -> tuple[Role | None, str]:

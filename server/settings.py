@@ -22,7 +22,10 @@ class Settings(BaseSettings):
     db: str | None = Field(default=None, description="SQLAlchemy URL; default: SQLite (WAL) in data_dir")
     operator_token: SecretStr | None = Field(default=None, description="bearer token with full control")
     viewer_token: SecretStr | None = Field(default=None, description="bearer token that may read and stop")
-    allowed_origins: list[str] = Field(default_factory=list, description="extra WebSocket Origins accepted")
+    allowed_origins: list[str] = Field(default_factory=list, description="extra browser Origins accepted "
+                                       "(WebSocket and state-changing requests), e.g. https://robots.example.org")
+    allowed_hosts: list[str] = Field(default_factory=list, description="Host names the service answers to besides "
+                                     "the loopback names and a specific bind address (DNS-rebinding guard)")
     max_concurrency: int = Field(default=2, ge=0, le=64, description="episodes run at once (0: queue only)")
     max_body_bytes: int = Field(default=64 * 1024, ge=1024, description="largest accepted request body")
     ws_max_pending: int = Field(default=2000, ge=1, description="undelivered events before a client is closed")
