@@ -6,7 +6,7 @@ import threading
 from dataclasses import dataclass
 from typing import Literal, Protocol, Union, runtime_checkable
 
-from harness.state import CameraModel, Observation, RobotState, Vec3
+from harness.state import GRIPPER_REACHED_MM, CameraModel, GripperReading, Observation, RobotState, Vec3
 
 
 class CancelToken:
@@ -87,6 +87,8 @@ class ActionOutcome:
 
     `status`: completed (reached its target within tolerance), cancelled (a stop arrived at a
     sub-step), blocked (motion stalled, e.g. on contact or at a joint limit), fault.
+    `gripper_width_mm`, `gripper_commanded_mm`, `gripper_stalled` and `holding` are the gripper's
+    measurement at the end of the step (`GripperReading`; `holding` is derived from it).
     """
 
     status: OutcomeStatus
@@ -97,6 +99,62 @@ class ActionOutcome:
     duration_s: float
     message: str = ""
     contact: bool = False
+    gripper_commanded_mm: float | None = None
+    gripper_stalled: bool = False
+
+    def summary(self) -> str:
+        """The measured outcome in one line: "completed, measured move 42 mm (+0, +42, +0), ..."."""
+        mx, my, mz = self.moved_mm
+        moved = (mx * mx + my * my + mz * mz) ** 0.5
+        return (f"{self.status}, measured move {moved:.0f} mm ({mx:+.0f}, {my:+.0f}, {mz:+.0f}), "
+                f"rotated {self.rotated_deg:.0f} deg, gripper {self.gripper_width_mm:.0f} mm"
+                + (", holding" if self.holding else "") + (f" ({self.message})" if self.message else ""))
+
+
+class GripperGauge:
+    """The gripper measurement an embodiment keeps (sim and hardware alike): the last commanded
+    width and the width readings, one per control step (50 ms), from which `reading()` derives
+    stall and `holding` (`GripperReading`). It sees widths only, never contact.
+
+    Stall: the last `STALL_READINGS` readings since the command span less than `STALL_SPAN_MM`
+    while the width is more than `GRIPPER_REACHED_MM` from the command (the paper's grasp trigger:
+    a closing command and three steps with little change in width). Not thread-safe: the
+    embodiment's control loop owns it.
+    """
+
+    STALL_READINGS = 3
+    STALL_SPAN_MM = 0.5
+
+    def __init__(self, width_mm: float) -> None:
+        self._commanded = float(width_mm)
+        self._width = float(width_mm)
+        self._close_from = float(width_mm)
+        self._recent: list[float] = []
+
+    @property
+    def commanded_mm(self) -> float:
+        return self._commanded
+
+    def command(self, width_mm: float) -> None:
+        """A new width command. A close that follows a close which stopped short of its width
+        continues it (a re-squeeze); any other close begins at the current width."""
+        prev = self.reading()
+        if not (prev.closing and width_mm < self._width - GRIPPER_REACHED_MM):
+            self._close_from = self._width
+        self._commanded = float(width_mm)
+        self._recent = []
+
+    def update(self, width_mm: float) -> None:
+        """One width reading (once per control step)."""
+        self._width = float(width_mm)
+        self._recent = [*self._recent[1 - self.STALL_READINGS:], self._width]
+
+    def reading(self) -> GripperReading:
+        recent = self._recent
+        still = len(recent) >= self.STALL_READINGS and max(recent) - min(recent) < self.STALL_SPAN_MM
+        stalled = still and abs(self._width - self._commanded) > GRIPPER_REACHED_MM
+        closed_by = max(0.0, self._close_from - self._width) if self._commanded < self._close_from else 0.0
+        return GripperReading(self._commanded, self._width, stalled, closed_by)
 
 
 @runtime_checkable

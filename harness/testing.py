@@ -48,7 +48,7 @@ from harness.robot import (
     TranslateStep,
     WaitStep,
 )
-from harness.state import CameraFrame, CameraModel, Observation, RobotState, Vec3
+from harness.state import GRIPPER_REACHED_MM, CameraFrame, CameraModel, GripperReading, Observation, RobotState, Vec3
 from harness.vlm.protocol import T, VLMRequest, VLMResult
 
 __all__ = ["FakeObject", "FakeRobot", "ScriptedVLM", "SubstepHook", "quiet_monitor"]
@@ -95,7 +95,8 @@ class FakeRobot:
     - Below `table_z_mm` a downward move is blocked (status "blocked", contact) where it meets
       the table; `clearance_mm` is the height above it.
     - The gripper closes to the commanded width, or stalls on a `FakeObject` it closes around
-      (then `holding` is True). `drop()` makes the grasp slip (a lost grasp).
+      (then `holding` is True: it is derived from the measured widths, `GripperReading`, as a
+      real gripper's is). `drop()` makes the grasp slip (a lost grasp).
     - `inject_fault(message, after_substeps)` makes the next step end in a fault; the fault
       stays in the state until `clear_fault()`.
     - `observe()` returns tiny solid images from `cameras` and resets the "measured motion since
@@ -120,6 +121,7 @@ class FakeRobot:
         self._commanded_width = float(gripper_width_mm)
         self.objects: dict[str, FakeObject] = {o.name: o for o in objects}
         self.held: str | None = None
+        self._closed_by = 0.0  # how far the fingers closed before they stalled on `held`
         self.table_z_mm = table_z_mm
         self._cameras = list(cameras) if cameras is not None else [default_camera()]
         self.substep_hook = substep_hook
@@ -160,10 +162,12 @@ class FakeRobot:
             start_pos, start_rot, t0 = self._pos.copy(), self._rot.copy(), self._t
         status, message, contact = self._run(step, cancel)
         with self._lock:
+            grip = self._grip_reading()
             outcome = ActionOutcome(
                 status=status, moved_mm=_vec(self._pos - start_pos),
                 rotated_deg=_angle_between(start_rot, self._rot), gripper_width_mm=self._width,
-                holding=self.held is not None, duration_s=round(self._t - t0, 6), message=message, contact=contact)
+                holding=grip.holding, duration_s=round(self._t - t0, 6), message=message, contact=contact,
+                gripper_commanded_mm=grip.commanded_mm, gripper_stalled=grip.stalled)
             self.outcomes.append(outcome)
         return outcome
 
@@ -204,12 +208,18 @@ class FakeRobot:
             return self.objects[name].position_mm
 
     # ---- internals --------------------------------------------------------------------
+    def _grip_reading(self) -> GripperReading:
+        stalled = self.held is not None and self._commanded_width < self._width - GRIPPER_REACHED_MM
+        return GripperReading(self._commanded_width, self._width, stalled, self._closed_by if stalled else 0.0)
+
     def _state(self) -> RobotState:
+        grip = self._grip_reading()
         return RobotState(
             tool_pos_mm=_vec(self._pos), tool_rpy_deg=matrix_to_rpy(self._rot), gripper_width_mm=self._width,
-            gripper_closed=self._commanded_width < self._width - 0.5 or self._width < 10.0, holding=self.held is not None,
+            gripper_closed=self._commanded_width < self._width - 0.5 or self._width < 10.0, holding=grip.holding,
             moved_mm=_vec(self._pos - self._base_pos), rotated_deg=_angle_between(self._base_rot, self._rot),
-            clearance_mm=float(self._pos[2] - self.table_z_mm), fault=self._fault)
+            clearance_mm=float(self._pos[2] - self.table_z_mm), fault=self._fault,
+            gripper_commanded_mm=grip.commanded_mm, gripper_stalled=grip.stalled, gripper_closed_by_mm=grip.closed_by_mm)
 
     def _run(self, step: RobotStep, cancel: CancelToken) -> tuple[OutcomeStatus, str, bool]:
         duration, apply = self._plan(step)
@@ -273,6 +283,8 @@ class FakeRobot:
                 self._commanded_width = target
                 width = start + (target - start) * frac
                 if stall is not None and width <= stall:
+                    if self.held is None:
+                        self._closed_by = start - stall
                     self._width = stall
                     self.held = held_obj.name if held_obj is not None else None
                     return ""

@@ -13,6 +13,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from harness.geometry import matrix_to_rpy, rotation_angle_deg
+from harness.robot import GripperGauge
 from harness.state import RobotState
 from sim.cameras import CameraRig
 from sim.errors import SimError
@@ -61,6 +62,7 @@ class ArmSim:
         self.after_tick: Callable[[], None] = lambda: None  # control hooks and publishing (may raise ControlHookError)
         self.last_observed_tcp: NDArray[np.float64] | None = None
         self.last_observed_mat: NDArray[np.float64] | None = None
+        self.gripper = GripperGauge(0.0)  # what the gripper measures (widths only); reset_home sets it
         self.reset_home()
 
     # ---- setup -------------------------------------------------------------------------------
@@ -72,17 +74,20 @@ class ArmSim:
         d.qpos[self.finger_qpos] = gap_m / 2
         d.ctrl[self.grip_act] = gap_m / 2
         mujoco.mj_forward(self.model, d)
+        self.gripper = GripperGauge(self.gap_m() * 1000.0)
         for _ in range(round(settle_s / CONTROL_DT)):
             self.physics_step()
 
     # ---- stepping ----------------------------------------------------------------------------
     def physics_step(self) -> bool:
-        """Advance one control period (25 physics steps). True if the robot touched the table."""
+        """Advance one control period (25 physics steps). True if the robot touched the table.
+        The gripper gauge takes its width reading at the end of the period."""
         touched = False
         for _ in range(self.substeps):
             mujoco.mj_step(self.model, self.data)
             if not touched and self.data.ncon:
                 touched = self.robot_env_contact()
+        self.gripper.update(self.gap_m() * 1000.0)
         return touched
 
     def robot_env_contact(self) -> bool:
@@ -142,8 +147,10 @@ class ArmSim:
     def gap_m(self) -> float:
         return float(np.sum(self.data.qpos[self.finger_qpos]))
 
-    def holding(self) -> str | None:
-        """The item both pads touch, if the fingers are not fully closed; else None."""
+    def held_by_contact(self) -> str | None:
+        """Ground truth, privileged (predicates, interventions, the oracle's view): the object both
+        pads touch, if the fingers are not fully closed; else None. A real gripper cannot sense
+        this: the Robot reports `self.gripper`'s measurement instead (`robot_state`)."""
         if self.gap_m() <= HOLD_MIN_GAP_M:
             return None
         left, right = self.pad_contacts()
@@ -155,7 +162,12 @@ class ArmSim:
         self.data.ctrl[self.arm_act] = q
 
     def set_grip_ctrl(self, gap_m: float) -> None:
+        """The finger actuators' set point (a motion primitive ramps it towards the command)."""
         self.data.ctrl[self.grip_act] = min(max(gap_m / 2.0, 0.0), FINGER_TRAVEL_M)
+
+    def command_gripper(self, gap_m: float) -> None:
+        """A gripper width command, as the gauge records it (the actuators follow `set_grip_ctrl`)."""
+        self.gripper.command(gap_m * 1000.0)
 
     def freeze(self) -> None:
         """Hold the arm where it is now."""
@@ -166,13 +178,16 @@ class ArmSim:
         prev, prev_mat = self.last_observed_tcp, self.last_observed_mat
         moved = (0.0, 0.0, 0.0) if prev is None else tuple(float(v) for v in (pos - prev) * 1000.0)
         rotated = 0.0 if prev_mat is None else rotation_angle_deg(prev_mat, mat)
-        gap_mm = self.gap_m() * 1000.0
+        grip = self.gripper.reading()
         return RobotState(
             tool_pos_mm=(float(pos[0] * 1000), float(pos[1] * 1000), float(pos[2] * 1000)),
             tool_rpy_deg=matrix_to_rpy(mat),
-            gripper_width_mm=gap_mm,
-            gripper_closed=float(np.mean(self.data.ctrl[self.grip_act])) * 2000.0 < gap_mm - 1.0 or gap_mm < 2.0,
-            holding=self.holding() is not None,
+            gripper_width_mm=grip.width_mm,
+            gripper_closed=grip.closed,
+            holding=grip.holding,
+            gripper_commanded_mm=grip.commanded_mm,
+            gripper_stalled=grip.stalled,
+            gripper_closed_by_mm=grip.closed_by_mm,
             joints_deg=tuple(float(v) for v in np.degrees(self.q())),
             moved_mm=moved,  # type: ignore[arg-type]
             rotated_deg=rotated,

@@ -84,10 +84,11 @@ class MotionExecutor:
             status, msg, contact = "fault", str(exc), False
         p1, r1 = self.sim.tcp()
         moved = tuple(float(v) for v in (p1 - p0) * 1000.0)
+        grip = self.sim.gripper.reading()  # measured widths only, as a real gripper reports them
         return ActionOutcome(
             status=status, moved_mm=moved, rotated_deg=rotation_angle_deg(r0, r1),  # type: ignore[arg-type]
-            gripper_width_mm=self.sim.gap_m() * 1000.0, holding=self.sim.holding() is not None,
-            duration_s=float(self.sim.data.time) - t0, message=msg, contact=contact,
+            gripper_width_mm=grip.width_mm, holding=grip.holding, duration_s=float(self.sim.data.time) - t0,
+            message=msg, contact=contact, gripper_commanded_mm=grip.commanded_mm, gripper_stalled=grip.stalled,
         )
 
     # ---- helpers -----------------------------------------------------------------------------
@@ -189,6 +190,7 @@ class MotionExecutor:
     def _gripper(self, step: GripperStep, cancel: CancelToken) -> tuple[str, str, bool]:
         sim = self.sim
         target = min(max(step.width_mm / 1000.0, 0.0), MAX_GAP_M)
+        sim.command_gripper(target)
         cmd = sim.gap_m()
         history: list[float] = []
         for _ in range(round(4.0 / CONTROL_DT)):
@@ -201,6 +203,7 @@ class MotionExecutor:
             reason = self._stop_requested(cancel)
             if reason is not None:
                 sim.set_grip_ctrl(gap)
+                sim.command_gripper(gap)
                 return "cancelled", reason, False
             if abs(gap - target) < 0.001 and abs(cmd - target) < 1e-9:
                 return "completed", "", False
@@ -209,8 +212,8 @@ class MotionExecutor:
                 sim.set_grip_ctrl(target)  # squeeze with the limited force
                 for _ in range(4):
                     self._tick()
-                held = sim.holding()
-                msg = f"fingers stopped at {sim.gap_m() * 1000:.1f} mm" + (f" on {held}" if held else "")
+                grip = sim.gripper.reading()
+                msg = f"fingers stopped at {grip.width_mm:.1f} mm, short of the commanded {grip.commanded_mm:.0f} mm"
                 return "completed", msg, True
         return "blocked", "gripper did not reach the width", False
 

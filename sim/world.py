@@ -57,7 +57,7 @@ class WorldSnapshot:
     tcp_pos_mm: Vec3
     tcp_rpy_deg: Vec3
     gripper_gap_mm: float
-    holding: str | None
+    holding: str | None  # ground truth: the object both pads touch (privileged; the Robot reports a measurement)
 
     def obj(self, name: str) -> ObjectState:
         try:
@@ -106,7 +106,7 @@ def build_snapshot(sim: ArmSim) -> WorldSnapshot:
     rpy = matrix_to_rpy(mat)
     return WorldSnapshot(
         t_sim=float(d.time), objects=objects, tcp_pos_mm=(float(pos[0] * 1000), float(pos[1] * 1000), float(pos[2] * 1000)),
-        tcp_rpy_deg=(rpy[0], rpy[1], rpy[2]), gripper_gap_mm=sim.gap_m() * 1000.0, holding=sim.holding(),
+        tcp_rpy_deg=(rpy[0], rpy[1], rpy[2]), gripper_gap_mm=sim.gap_m() * 1000.0, holding=sim.held_by_contact(),
     )
 
 

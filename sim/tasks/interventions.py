@@ -100,7 +100,7 @@ def _tcp_mm(sim: ArmSim) -> tuple[float, float, float]:
 
 
 def _held_lifted(sim: ArmSim, obj: str, lift_mm: float) -> bool:
-    return _pos_mm(sim, obj)[2] > lift_mm and sim.holding() == obj
+    return _pos_mm(sim, obj)[2] > lift_mm and sim.held_by_contact() == obj
 
 
 def sample_spot(rng: np.random.Generator, sim: ArmSim, name: str, min_shift_mm: float = MIN_SHIFT_MM,
@@ -186,7 +186,7 @@ class InterventionTracker:
                 return False
             if d > trig.radius_mm or tz > top + trig.above_top_mm:
                 return False
-            if z > 20.0 and sim.holding() == trig.obj:
+            if z > 20.0 and sim.held_by_contact() == trig.obj:
                 st.grasped_once = True
                 return False
             return trig.obj not in sim.robot_object_contacts()
@@ -221,7 +221,7 @@ class InterventionTracker:
         trig = spec.trigger
         if isinstance(trig, GripperNear) and trig.obj == act.name:
             min_tcp = trig.radius_mm + trig.rearm_mm + 10.0
-        held = sim.holding()
+        held = sim.held_by_contact()
         if held is not None and held != act.name:  # clear of the carried object, which hangs at the tool
             min_tcp = max(min_tcp, footprint_radius_mm(item.entry.name) + footprint_radius_mm(
                 sim.scene.item(held).entry.name) + CLEARANCE_MM)
