@@ -1,5 +1,6 @@
 """The Controller on `FakeRobot`: the safety envelope refuses whole commands, execution runs
-actions in order with measured outcomes, and cancellation drops what has not run. No MuJoCo."""
+actions in order with measured outcomes, cancellation drops what has not run, and malformed or
+refused proposals go back to the model before anything moves. No MuJoCo."""
 
 from __future__ import annotations
 
@@ -10,10 +11,15 @@ import pytest
 
 from harness.actions import Command, parse_proposal
 from harness.controller import Controller
+from harness.episode import Episode
 from harness.errors import SafetyViolation
 from harness.robot import CancelToken, GripperStep, RobotStep, RotateStep, TranslateStep, WaitStep
+from harness.roles.inputs import ExecutorInput
 from harness.safety import SafetyEnvelope
-from harness.testing import FakeObject, FakeRobot
+from harness.testing import FakeObject, FakeRobot, ScriptedVLM
+from harness.vlm import OpenAIClient, OpenAIConfig
+from tests.harness.fakeloop import QUIET, memory_notes, move, plan, propose, text_of
+from tests.harness.vlm_server import Reply, ScriptedVLMServer
 
 
 def _cmd(*actions: dict[str, Any], **defaults: Any) -> Command:
@@ -22,8 +28,7 @@ def _cmd(*actions: dict[str, Any], **defaults: Any) -> Command:
     return proposal.command
 
 
-def _move(direction: str, mm: float) -> dict[str, Any]:
-    return {"type": "move", "direction": direction, "distance_mm": mm}
+_move = move
 
 
 @pytest.mark.parametrize(
@@ -176,3 +181,49 @@ def test_closing_far_from_the_object_grasps_nothing() -> None:
     Controller(robot).execute(_cmd({"type": "gripper", "state": "close"}), CancelToken())
     s = robot.state()
     assert not s.holding and s.gripper_width_mm == 0.0
+
+
+# ---------------------------------------------------------------------------- through a real client
+@pytest.mark.parametrize(
+    ("action", "fragment"),
+    [
+        ({"type": "move", "direction": "left", "distance_mm": float("nan")}, "distance_mm"),
+        ({"type": "move", "direction": "left", "distance_mm": -10}, "greater than 0"),
+        ({"type": "move", "direction": "left", "distance_mm": 0}, "greater than 0"),
+        ({"type": "move", "direction": "diagonal", "distance_mm": 10}, "direction"),
+    ],
+)
+def test_schema_errors_are_re_asked_and_never_reach_the_controller(vlm_server: ScriptedVLMServer, action: dict[str, Any],
+                                                                   fragment: str) -> None:
+    """A malformed proposal from an OpenAI-compatible model goes back to it as a correction; only
+    the corrected command reaches the Controller and the robot."""
+    vlm_server.push(Reply.answer({"assessment": "bad", "command": {"actions": [action]}}),
+                    Reply.answer({"assessment": "fixed", "done": True,
+                                  "command": {"actions": [{"type": "move", "direction": "left", "distance_mm": 20}]}}))
+    robot = FakeRobot()
+    scripted = ScriptedVLM({"planner": [plan(("move left", None))], "verifier": [{"success": True}] * 2,
+                            "memory": memory_notes, **QUIET})
+    with OpenAIClient(OpenAIConfig(base_url=vlm_server.base_url, api_key="sk-test", model="m", max_reasks=1,
+                                   max_retries=0)) as client:
+        result = Episode(robot, scripted, "move left", per_role={"executor": client}, sim_clock=robot.sim_time).run()
+    assert result.agent_done and result.failure is None, result
+    assert robot.steps == [TranslateStep(delta_mm=(0.0, 20.0, 0.0), speed_mm_s=100.0)]
+    correction = vlm_server.chat_bodies[1]["messages"][-1]["content"]
+    assert fragment in correction, correction
+
+
+def test_a_refused_command_goes_back_to_the_executor_and_nothing_of_it_runs() -> None:
+    robot = FakeRobot()
+    vlm = ScriptedVLM({
+        "planner": [plan(("move a little left", None))],
+        "executor": [propose("go far", move("left", 20), move("forward", 5000)),
+                     propose("shorter", move("left", 20), done=True)],
+        "verifier": [{"success": True, "reason": "moved"}] * 2, "memory": memory_notes, **QUIET,
+    })
+    result = Episode(robot, vlm, "move left", sim_clock=robot.sim_time).run()
+    assert result.status == "finished" and result.agent_done and result.failure is None
+    first, second = vlm.requests("executor")
+    assert isinstance(first.inputs, ExecutorInput) and isinstance(second.inputs, ExecutorInput)
+    assert first.inputs.last_error == "" and "limit per move" in second.inputs.last_error
+    assert "limit per move" in text_of(second), "the model reads why its command was refused"
+    assert robot.steps == [TranslateStep(delta_mm=(0.0, 20.0, 0.0), speed_mm_s=100.0)]
