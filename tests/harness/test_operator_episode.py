@@ -12,6 +12,7 @@ from harness.config import Budgets, EpisodeConfig
 from harness.events import ActionEndPayload, Event, PlanPayload, PromptChangePayload, payloads
 from harness.operator import OperatorChannel
 from harness.vlm.replay import ReplayVLM
+from sim.armsim import ArmSim
 from sim.env import TaskEnv
 from sim.oracle.noise import OracleNoise
 from sim.tasks import get_task
@@ -65,18 +66,30 @@ def test_emergency_stop_halts_the_arm_at_once(env: TaskEnv) -> None:
         {"role": "executor", "value": {"assessment": "slow move", "command": {
             "speed_mm_s": 20, "actions": [{"type": "move", "direction": "left", "distance_mm": 200}]}}},
     ])
+    moving, pressed = threading.Event(), threading.Event()
+    first_y: list[float] = []
+
+    def hold_once_moving(sim: ArmSim) -> None:  # the stepping thread waits here for the e-stop
+        y_mm = 1000.0 * float(sim.tcp()[0][1])
+        if not first_y:
+            first_y.append(y_mm)
+        if not moving.is_set() and abs(y_mm - first_y[0]) >= 10.0:
+            moving.set()
+            pressed.wait(30)
+
+    env.robot.add_control_hook(hold_once_moving)
     op, events = OperatorChannel(), []
     t, out = _start(env, op, events, backend=script, per_role={r: env.oracle() for r in
                                                               ("motion_supervisor", "scene_monitor", "memory")})
-    _wait_for(events, "action_start")
-    time.sleep(0.05)
+    assert moving.wait(30), "the arm never started the long move"
     op.emergency_stop()
+    pressed.set()
     t.join(30)
     assert out["status"] == "stopped" and out["failure"] == "emergency_stop"
     end = payloads(events, ActionEndPayload)[0]
     assert end.status == "cancelled"
     moved = abs(end.moved_mm[1])
-    assert moved < 190.0, f"the arm kept moving after the e-stop ({moved:.0f} mm of 200)"
+    assert moved < 30.0, f"the arm kept moving after the e-stop ({moved:.0f} mm of 200)"
 
 
 def test_prompt_change_replans_from_the_current_state(env: TaskEnv) -> None:
