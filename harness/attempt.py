@@ -145,15 +145,18 @@ class Attempt:
         ep = self.ep
         if phase == "start":
             ep.log.emit(ActionStartPayload(cycle=ep.cycles, index=index, action=description))
+            if self.monitor:
+                self.monitor.motion_started(description, ep.sim_time())
             return
         assert outcome is not None
         ep.log.emit(ActionEndPayload(cycle=ep.cycles, index=index, action=description, status=outcome.status,
                                      moved_mm=outcome.moved_mm, rotated_deg=outcome.rotated_deg,
                                      gripper_width_mm=outcome.gripper_width_mm, holding=outcome.holding,
                                      duration_s=outcome.duration_s, message=outcome.message))
+        measured = f"{description}: {outcome.summary()}"
+        ep.motion_log.append(measured)
         if self.monitor:
-            self.monitor.motion_step(f"{description}: {outcome.status}, gripper {outcome.gripper_width_mm:.0f} mm"
-                                     + (", holding" if outcome.holding else ""))
+            self.monitor.motion_step(description, measured)
 
 
 class EpisodeLike(Protocol):
@@ -168,7 +171,10 @@ class EpisodeLike(Protocol):
     controller: Controller
     progress: Callable[[str], None]
 
+    motion_log: list[str]
+
     def observe(self) -> Observation: ...
+    def sim_time(self) -> float: ...
     def call(self, request: VLMRequest[T]) -> T: ...
     def memory_note(self) -> str: ...
     def check_budgets(self) -> None: ...

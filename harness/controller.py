@@ -8,7 +8,6 @@ cancellation at every action boundary (the embodiment checks it at motion sub-st
 
 from __future__ import annotations
 
-import math
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Literal
@@ -71,15 +70,7 @@ class CommandOutcome:
     def summary(self) -> str:
         parts = []
         for e in self.executed:
-            o = e.outcome
-            mx, my, mz = o.moved_mm
-            moved = math.sqrt(mx * mx + my * my + mz * mz)
-            parts.append(
-                f"{e.description}: {o.status}, measured move {moved:.0f} mm ({mx:+.0f}, {my:+.0f}, {mz:+.0f}), "
-                f"rotated {o.rotated_deg:.0f} deg, gripper {o.gripper_width_mm:.0f} mm"
-                + (", holding" if o.holding else "")
-                + (f" ({o.message})" if o.message else "")
-            )
+            parts.append(f"{e.description}: {e.outcome.summary()}")
         if self.dropped:
             parts.append(f"dropped without running: {', '.join(self.dropped)}")
         if self.message:

@@ -103,7 +103,10 @@ class Episode:
         self.plan: list[Subgoal] = []
         self.done_count = 0
         self.evidence: list[str] = []
+        self.motion_log: list[str] = []  # one measured line per executed action (Memory reads it)
         self._memory_cursor = 0
+        self._motion_cursor = 0
+        self._first_obs: Observation | None = None
         self._sync = self.config.schedule == "sync"
         self.memory = MemoryWriter(self.caller, self.log, self.instruction, sync=self._sync)
         self._t0 = 0.0
@@ -145,7 +148,8 @@ class Episode:
 
     # ---- plan level -------------------------------------------------------------------
     def _run_plan(self) -> None:
-        self.plan = self._make_plan(self.observe())
+        self._first_obs = self.observe()
+        self.plan = self._make_plan(self._first_obs)
         while True:
             try:
                 if self.operator.has_prompt():
@@ -164,8 +168,8 @@ class Episode:
     def _task_check(self) -> None:
         if self.config.ablated("no-verifier"):
             return
-        verdict = self.call(verifier_request(self.instruction, None, None, self.observe(), "all subgoals done",
-                                             self.evidence))
+        verdict = self.call(verifier_request(self.instruction, None, self._first_obs, self.observe(),
+                                             "all subgoals done", self.evidence, self.memory.latest()))
         self.log.emit(VerdictPayload(scope="task", success=verdict.success, reason=verdict.reason, source="model"))
         if not verdict.success:
             self._maybe_replan("task_check_failed", f"the task-level check failed: {verdict.reason}")
@@ -254,18 +258,22 @@ class Episode:
             return False, f"attempt ended: {end.reason}", "budget"
         claim = end.claim if end.reason == "done" else f"interrupted ({end.reason}): {'; '.join(end.alerts[-2:])}"
         verdict = self.call(verifier_request(self.instruction, subgoal, end.before, end.now, claim,
-                                             self.evidence + end.alerts))
+                                             self.evidence + end.alerts, self.memory.latest()))
         return verdict.success, verdict.reason, "model"
 
     def _request_memory(self) -> None:
-        new = self.evidence[self._memory_cursor:]
-        self._memory_cursor = len(self.evidence)
+        # The measured motion log since the last request, then what was concluded from it.
+        new = self.motion_log[self._motion_cursor:] + self.evidence[self._memory_cursor:]
+        self._motion_cursor, self._memory_cursor = len(self.motion_log), len(self.evidence)
         self.memory.request(new, [s.description for s in self.plan], self.instruction)
 
     def _on_operator_command(self, kind: str, text: str) -> None:
         self.log.emit(OperatorCommandPayload(command=kind, text=text))
 
     # ---- plumbing used by Attempt ----------------------------------------------------
+    def sim_time(self) -> float:
+        return float(self._sim_clock())
+
     def memory_note(self) -> str:
         return self.memory.latest()
 

@@ -1,8 +1,11 @@
 """The concurrent Monitor: one background thread per subgoal attempt (paper section 3.4).
 
-It checks periodically (Scene Monitor) and after every motion step (Motion Supervisor). INFO
-alerts become evidence; a STOP alert cancels the running batch, so the Controller stops at the
-next action boundary or motion sub-step and the pending actions are dropped. It never proposes
+It checks whenever an action starts (Motion Supervisor, on the latest observation published
+while that action runs, so it judges the motion in progress) and periodically (the Scene
+Monitor, alternating with the Motion Supervisor while a long action runs); the synchronous
+schedule checks inline instead: the scene before each cycle, the motion after each action. INFO alerts become evidence;
+a STOP alert cancels the running batch, so the Controller stops at the next action boundary or
+motion sub-step and the pending actions are dropped. It never proposes
 motion. When the attempt ends the monitor is told to stop and is not waited for; an answer that
 arrives after that belongs to an ended attempt and is discarded.
 """
@@ -17,8 +20,7 @@ from harness.caller import RoleCaller
 from harness.errors import HarnessError
 from harness.events import AlertPayload, EventLog
 from harness.robot import CancelToken
-from harness.roles.base import RoleSpec
-from harness.roles.monitor import MOTION_SUPERVISOR, SCENE_MONITOR, MonitorReport, monitor_request
+from harness.roles.monitor import MOTION_SUPERVISOR, SCENE_MONITOR, MonitorSpec, monitor_request
 from harness.roles.planner import Subgoal
 from harness.state import Observation
 
@@ -43,7 +45,9 @@ class AttemptMonitor:
         self._lock = threading.Lock()
         self._active = True
         self._wake = threading.Event()
-        self._pending_motion: list[str] = []
+        self._started: tuple[str, float] | None = None  # (action, sim time it started), not yet checked
+        self._running: str | None = None
+        self._last_was_motion = False
         self._recent: list[str] = []
         self._batch: CancelToken | None = None
         self.alerts: list[Alert] = []
@@ -75,15 +79,21 @@ class AttemptMonitor:
         if token is not None and stop is not None:
             token.cancel(f"monitor STOP: {stop.message}")
 
-    def motion_step(self, description: str) -> None:
-        """Called after each executed action; triggers a Motion Supervisor check."""
+    def motion_started(self, description: str, t_sim: float) -> None:
+        """Called as an action starts; wakes the thread for a Motion Supervisor check of it."""
         with self._lock:
-            self._pending_motion.append(description)
-            self._recent.append(description)
-        if self.sync:
-            self._check(MOTION_SUPERVISOR, description)
-        else:
+            self._started, self._running = (description, t_sim), description
+        if not self.sync:
             self._wake.set()
+
+    def motion_step(self, description: str, measured: str) -> None:
+        """Called after each executed action with its measured outcome line (what the monitors'
+        "recent motions" show); the synchronous schedule checks the finished action here."""
+        with self._lock:
+            self._running = None
+            self._recent.append(measured)
+        if self.sync:
+            self._check(MOTION_SUPERVISOR, description, finished=True)
 
     def scene_check(self) -> None:
         """Run one Scene Monitor check inline (the synchronous schedule's periodic check)."""
@@ -101,18 +111,34 @@ class AttemptMonitor:
             if not self.active:
                 return
             with self._lock:
-                motions, self._pending_motion = self._pending_motion, []
-            if woke and motions:
-                self._check(MOTION_SUPERVISOR, motions[-1])
+                started, self._started = self._started, None
+                running = self._running
+            if woke and started is not None and running == started[0]:
+                self._check(MOTION_SUPERVISOR, running, since=started[1])
+            elif running is not None and not self._last_was_motion:
+                # A long motion: periodic checks alternate between the motion and the scene.
+                self._last_was_motion = True
+                self._check(MOTION_SUPERVISOR, running)
             else:
+                self._last_was_motion = False
                 self._check(SCENE_MONITOR, "")
 
-    def _check(self, spec: RoleSpec[MonitorReport], running: str) -> None:
-        try:
+    def _observe_since(self, t_sim: float | None) -> Observation:
+        """The latest observation, waiting briefly (up to ~0.3 s) for one taken after `t_sim`."""
+        obs = self._observe()
+        for _ in range(6):
+            if t_sim is None or obs.t_sim > t_sim or not self.active:
+                break
+            self._wake.wait(0.05)
             obs = self._observe()
+        return obs
+
+    def _check(self, spec: MonitorSpec, running: str, since: float | None = None, finished: bool = False) -> None:
+        try:
+            obs = self._observe_since(since)
             with self._lock:
                 recent = list(self._recent)
-            request = monitor_request(spec, self._instruction, self._subgoal, obs, running, recent)
+            request = monitor_request(spec, self._instruction, self._subgoal, obs, running, recent, finished)
             report = self._caller.call(request).value
         except HarnessError as err:  # a failed model call or a closed embodiment: recorded, never raised
             if self.active:

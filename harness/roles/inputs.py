@@ -79,12 +79,17 @@ class MonitorInput(_Input):
     running: str = ""
     recent: tuple[str, ...] = ()
     motions: int = 0
+    finished: bool = False
+    """True when `running` has already completed (the synchronous schedule's after-action check)."""
 
 
 class VerifierInput(_Input):
     role: Literal["verifier"] = "verifier"
     instruction: str
     subgoal: Subgoal | None = None
+    claim: str = ""
+    memory_note: str = ""
+    has_before: bool = False
 
 
 class MemoryInput(_Input):

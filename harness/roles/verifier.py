@@ -23,8 +23,11 @@ VERIFIER = RoleSpec(name="verifier", prompt="verifier", schema=Verdict)
 
 
 def verifier_request(instruction: str, subgoal: Subgoal | None, before: Observation | None, now: Observation,
-                     claim: str, evidence: list[str]) -> VLMRequest[Verdict]:
-    """Build a subgoal check, or the task-level completion check when `subgoal` is None."""
+                     claim: str, evidence: list[str], memory_note: str = "") -> VLMRequest[Verdict]:
+    """Build a subgoal check, or the task-level completion check when `subgoal` is None.
+
+    `before` is the scene at the attempt's start (for the task-level check, the episode's);
+    its images come first, labelled "before ...", then the current ones, labelled "now ..."."""
     if subgoal is None:
         step = f"The whole task: {instruction}\nSuccess criterion: the task is complete as instructed."
     else:
@@ -35,7 +38,9 @@ def verifier_request(instruction: str, subgoal: Subgoal | None, before: Observat
         f"The robot claims: {claim or '(no claim)'}\n"
         f"Robot now: {now.state.summary()}\n"
         f"Evidence from execution:\n{lines}\n"
+        f"Memory of the run so far: {memory_note or '(none yet)'}\n"
         "Did the step happen?"
     )
     images = observation_images(before, prefix="before ") + observation_images(now, prefix="now ")
-    return VERIFIER.request(text, images, VerifierInput(instruction=instruction, subgoal=subgoal))
+    return VERIFIER.request(text, images, VerifierInput(instruction=instruction, subgoal=subgoal, claim=claim,
+                                                            memory_note=memory_note, has_before=before is not None))

@@ -18,6 +18,8 @@ from harness.vlm.protocol import VLMRequest
 from tests.harness.fakeloop import QUIET, Recorder, episode, field, kinds, memory_notes, move, plan, propose, text_of
 
 STOP = {"level": "stop", "category": "wrong_target", "message": "that is the butter, not the cheese"}
+NO_ALERT = {"level": "none", "category": "none", "message": ""}
+SCENE_INFO = {"level": "info", "category": "scene_changed", "message": "the butter moved onto the plate"}
 NO_REPLAN = frozenset({"no-replan"})
 
 
@@ -66,21 +68,24 @@ def test_pick_and_place_runs_to_success_through_every_role() -> None:
 
 
 # ---------------------------------------------------------------------------- the Monitor's STOP
-def test_a_scene_monitor_stop_cancels_the_running_move_and_drops_the_queued_actions() -> None:
+def test_a_motion_supervisor_stop_mid_motion_cancels_the_move_and_drops_the_queued_actions() -> None:
+    mid_move = threading.Event()
+
     def hold_until_cancelled(robot: FakeRobot, step: RobotStep, substep: int, cancel: CancelToken) -> None:
         if substep == 2 and len(robot.steps) == 1:
+            mid_move.set()
             assert cancel.wait(10), "the STOP never reached the running batch"
 
     robot = FakeRobot(substep_hook=hold_until_cancelled)
 
-    def scene(request: VLMRequest[Any]) -> dict[str, Any]:
-        return STOP if robot.steps else {"level": "none"}  # STOP once the arm is moving
+    def supervisor(request: VLMRequest[Any]) -> dict[str, Any]:
+        return STOP if mid_move.is_set() else NO_ALERT  # STOP once the arm is mid-move
 
     vlm = ScriptedVLM({
         "planner": [plan(("grasp the cheese", None))],
         "executor": [propose("go for it", move("left", 100), move("down", 50), {"type": "gripper", "state": "open"})],
         "verifier": [{"success": False, "reason": "interrupted"}],
-        "scene_monitor": scene, "motion_supervisor": quiet_monitor, "memory": memory_notes,
+        "scene_monitor": quiet_monitor, "motion_supervisor": supervisor, "memory": memory_notes,
     })
     rec = Recorder()
     result = episode(robot, vlm, sink=rec, monitor_period_s=0.01, ablations=NO_REPLAN,
@@ -117,9 +122,9 @@ def test_a_motion_supervisor_stop_after_an_action_drops_the_rest_of_the_batch(sc
     assert "move forward 30 mm" not in started
     if schedule == "sync":  # the check runs inline after the action: the next one never starts
         assert started == ["move left 30 mm"] and len(robot.steps) == 1
-    else:  # it lands while the second action waits at its first sub-step: nothing of it moves
-        assert started == ["move left 30 mm", "move down 30 mm"]
-        assert robot.outcomes[1].status == "cancelled" and robot.outcomes[1].moved_mm == (0.0, 0.0, 0.0)
+    else:  # it lands at the boundary or while the second action waits at its first sub-step
+        assert started in (["move left 30 mm"], ["move left 30 mm", "move down 30 mm"])
+        assert [o.status for o in robot.outcomes[1:]] in ([], ["cancelled"])
     assert robot.state().tool_pos_mm == pytest.approx((400.0, 30.0, 300.0))
     assert field(next(e for e in rec.events if e.kind == "verdict"), "attempt_end") == "monitor_stop"
 
@@ -130,7 +135,7 @@ def test_a_late_monitor_answer_from_an_ended_attempt_is_discarded() -> None:
         "planner": [plan(("look around", None))],
         "executor": [propose("nothing to do", done=True)],
         "verifier": [{"success": True, "reason": "ok"}, {"success": True, "reason": "task ok"}],
-        "scene_monitor": [STOP], "motion_supervisor": quiet_monitor, "memory": memory_notes,
+        "scene_monitor": [SCENE_INFO], "motion_supervisor": quiet_monitor, "memory": memory_notes,
     }, repeat_last=True)
     executor, monitor, verifier = vlm.gate("executor"), vlm.gate("scene_monitor"), vlm.gate("verifier")
     rec = Recorder()
@@ -332,3 +337,40 @@ def test_a_robot_fault_mid_batch_ends_the_episode_as_failed() -> None:
     result = episode(robot, vlm).run()
     assert result.status == "failed" and result.failure == "robot_fault" and "collision stop" in result.failure_detail
     assert len(robot.steps) == 1 and robot.state().tool_pos_mm[1] == pytest.approx(10.0)
+
+
+# ---------------------------------------------------------------------------- ablations
+def test_no_planner_runs_the_instruction_as_one_subgoal() -> None:
+    vlm = ScriptedVLM({"executor": [propose("go", move("left", 10), done=True)],
+                       "verifier": [{"success": True, "reason": "ok"}] * 2, "memory": memory_notes, **QUIET})
+    result = episode(FakeRobot(), vlm, "move left a bit", ablations=frozenset({"no-planner"})).run()
+    assert result.agent_done and result.subgoals_total == 1 and vlm.count("planner") == 0
+    assert "Your subgoal: move left a bit" in text_of(vlm.requests("executor")[0])
+
+
+def test_no_verifier_takes_the_executor_claim_but_measured_facts_still_decide() -> None:
+    vlm = ScriptedVLM({"planner": [plan(("pick up the cube", True))],
+                       "executor": [propose("got it (no grasp)", done=True)], "memory": memory_notes, **QUIET},
+                      repeat_last=True)
+    rec = Recorder()
+    result = episode(FakeRobot(), vlm, sink=rec, ablations=frozenset({"no-verifier", "no-replan"}),
+                     budgets=Budgets(attempts_per_subgoal=1)).run()
+    assert vlm.count("verifier") == 0 and result.failure == "attempts_exhausted"
+    assert [field(v, "source") for v in rec.events if v.kind == "verdict"] == ["measured"]
+
+    vlm = ScriptedVLM({"planner": [plan(("look", None))], "executor": [propose("done", done=True)],
+                       "memory": memory_notes, **QUIET})
+    rec = Recorder()
+    result = episode(FakeRobot(), vlm, sink=rec, ablations=frozenset({"no-verifier"})).run()
+    assert result.agent_done and vlm.count("verifier") == 0
+    assert [field(v, "source") for v in rec.events if v.kind == "verdict"] == ["executor"]
+
+
+def test_no_monitor_never_calls_a_monitor_role() -> None:
+    vlm = ScriptedVLM({"planner": [plan(("move", None))], "executor": [propose("go", move("left", 10), done=True)],
+                       "verifier": [{"success": True}] * 2, "memory": memory_notes})
+    rec = Recorder()
+    result = episode(FakeRobot(), vlm, sink=rec, ablations=frozenset({"no-monitor"}), monitor_period_s=0.001).run()
+    assert result.agent_done and not [e for e in rec.events if e.kind == "alert"]
+    assert {c.role for c in vlm.calls} <= {"planner", "executor", "verifier", "memory"}
+    assert vlm.count("motion_supervisor") == vlm.count("scene_monitor") == 0
