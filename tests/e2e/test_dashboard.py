@@ -92,8 +92,12 @@ def test_operator_launches_sees_frames_and_plan_changes_prompt_and_stops(page: A
     page.get_by_role("button", name="Send prompt").click()
     wait_until("the replan", lambda: int(attr(page, "[data-mm=plan]", "data-replans") or 0) >= 1)
     assert "bbq sauce" in page.locator("[data-mm=status]").inner_text()
-    wait_until("the front camera image to change",
-               lambda: seqs.add(attr(page, "img[data-mm-camera=front]", "data-seq") or "") or len(seqs - {""}) >= 2)
+
+    def front_image_changed() -> bool:
+        seqs.add(attr(page, "img[data-mm-camera=front]", "data-seq") or "")
+        return len(seqs - {""}) >= 2
+
+    wait_until("the front camera image to change", front_image_changed)
     assert attr(page, "[data-mm=status]", "data-status") == "running"
     assert page.locator("img[data-mm-camera]").count() >= 2
     shot(page, "1-live-replanned-with-frames")

@@ -47,7 +47,7 @@ def _wait_for(events: list[Event], kind: str, timeout: float = 20.0) -> Event:
 
 
 def test_stop_ends_the_episode_at_the_next_boundary(env: TaskEnv) -> None:
-    op, events = OperatorChannel(), []
+    op, events = OperatorChannel(), list[Event]()
     t, out = _start(env, op, events, backend=env.oracle(OracleNoise(latency_ms=50)))
     _wait_for(events, "action_start")
     op.stop("operator pressed stop")
@@ -78,7 +78,7 @@ def test_emergency_stop_halts_the_arm_at_once(env: TaskEnv) -> None:
             pressed.wait(30)
 
     env.robot.add_control_hook(hold_once_moving)
-    op, events = OperatorChannel(), []
+    op, events = OperatorChannel(), list[Event]()
     t, out = _start(env, op, events, backend=script, per_role={r: env.oracle() for r in
                                                               ("motion_supervisor", "scene_monitor", "memory")})
     assert moving.wait(30), "the arm never started the long move"
@@ -93,7 +93,7 @@ def test_emergency_stop_halts_the_arm_at_once(env: TaskEnv) -> None:
 
 
 def test_prompt_change_replans_from_the_current_state(env: TaskEnv) -> None:
-    op, events = OperatorChannel(), []
+    op, events = OperatorChannel(), list[Event]()
     t, out = _start(env, op, events, backend=env.oracle(OracleNoise(latency_ms=20)))
     # Redirect the episode to another object of this scene once it has started.
     _wait_for(events, "subgoal_start")

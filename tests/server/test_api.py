@@ -59,7 +59,7 @@ def test_finished_episode_results_events_and_frames(live: Live, finished: dict) 
     r = live.http.get(f"/episodes/{eid}/frames/{first.seq}", params={"camera": first.payload.camera})
     assert r.status_code == 200 and r.headers["content-type"] == "image/jpeg"
     img = cv2.imdecode(np.frombuffer(r.content, np.uint8), cv2.IMREAD_COLOR)
-    assert img.shape == (240, 320, 3)
+    assert img is not None and img.shape == (240, 320, 3)
     assert live.http.get(f"/episodes/{eid}/frames/0").status_code == 404  # seq 0 is not a frame event
     stored = live.service.store
     with stored.session() as s:

@@ -11,9 +11,10 @@ from typing import Any
 
 from websockets.exceptions import ConnectionClosed
 from websockets.sync.client import ClientConnection, connect
+from websockets.sync.connection import Connection
 
 
-def collect(ws: ClientConnection, stop_after: int | None = None, timeout: float = 60) -> tuple[list[dict[str, Any]], Any]:
+def collect(ws: Connection, stop_after: int | None = None, timeout: float = 60) -> tuple[list[dict[str, Any]], Any]:
     """Messages until the server closes (or `stop_after` events); returns (messages, close frame)."""
     out: list[dict[str, Any]] = []
     events = 0

@@ -94,7 +94,12 @@ def test_cancel_realtime_stops_within_a_control_period() -> None:
     with SimRobot(SCENE, clock="realtime") as r:
         cancel = CancelToken()
         marks: list[float] = []
-        timer = threading.Timer(0.25, lambda: (marks.append(r.sim_time()), cancel.cancel("stop")))
+
+        def stop() -> None:
+            marks.append(r.sim_time())
+            cancel.cancel("stop")
+
+        timer = threading.Timer(0.25, stop)
         t0 = r.sim_time()
         timer.start()
         out = r.execute(TranslateStep((0.0, 0.0, -200.0), 100.0), cancel)
