@@ -3,6 +3,11 @@
 Splits wall time into rendering (camera frames), physics (mj_step), IK (mink), the oracle
 backend itself (privileged snapshot + policy), and harness work (prompt building, parsing,
 validation, events): the remainder. Run: `.venv/bin/python bench/episode_overhead.py`.
+
+Then the harness's own work per cycle, measured alone: the same loop (prompts, parsing,
+validation, the Controller, events, the Monitor and Memory threads) on `harness.testing`'s
+FakeRobot (motion takes no time) with a ScriptedVLM answering at once, so neither model calls,
+physics nor rendering are in it. The goal is at most 5 ms per cycle.
 """
 
 from __future__ import annotations
@@ -15,6 +20,9 @@ from collections.abc import Callable
 from typing import Any
 
 from harness.config import EpisodeConfig
+from harness.episode import Episode
+from harness.testing import FakeRobot, ScriptedVLM, default_camera, quiet_monitor
+from harness.vlm.protocol import VLMRequest
 from sim.armsim import ArmSim
 from sim.cameras import CameraRig
 from sim.env import TaskEnv
@@ -43,11 +51,44 @@ def timed(owner: Any, attr: str, bucket: str, main_thread_only: bool = False) ->
     setattr(owner, attr, wrapper)
 
 
+def harness_own_work(episodes: int, cycles_per_episode: int = 10) -> tuple[float, int]:
+    """Wall ms per executor cycle of the harness alone (FakeRobot, instant ScriptedVLM), and the
+    number of cycles measured. Each episode: one subgoal, `cycles_per_episode` cycles of three
+    small moves, done on the last."""
+
+    def executor(request: VLMRequest[Any]) -> dict[str, Any]:
+        inputs = request.inputs
+        done = inputs is not None and len(getattr(inputs, "history", ())) >= cycles_per_episode - 1
+        moves = [{"type": "move", "direction": d, "distance_mm": 2} for d in ("left", "forward", "right")]
+        return {"assessment": "moving", "done": done, "command": {"actions": moves}}
+
+    total_cycles, wall = 0, 0.0
+    for _ in range(episodes):
+        robot = FakeRobot(cameras=[default_camera("front", 320, 240), default_camera("side", 320, 240)])
+        vlm = ScriptedVLM({
+            "planner": [{"subgoals": [{"description": "wiggle", "success_criterion": "moved"}]}],
+            "executor": executor,
+            "verifier": lambda r: {"success": True, "reason": "moved"},
+            "motion_supervisor": quiet_monitor, "scene_monitor": quiet_monitor,
+            "memory": lambda r: {"note": "moving"},
+        })
+        config = EpisodeConfig(keyframe_every_cycle=False)
+        episode = Episode(robot, vlm, "wiggle", config, sim_clock=robot.sim_time)
+        t0 = time.perf_counter()
+        result = episode.run()
+        wall += time.perf_counter() - t0
+        total_cycles += result.cycles
+    return 1000.0 * wall / max(1, total_cycles), total_cycles
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--task", default="put_ketchup_in_basket")
     parser.add_argument("--seeds", type=int, default=5)
+    parser.add_argument("--harness-episodes", type=int, default=20)
     args = parser.parse_args()
+
+    own_ms, own_cycles = harness_own_work(args.harness_episodes)
 
     timed(CameraRig, "rgb", "rendering")
     timed(CameraRig, "depth", "rendering")
@@ -80,6 +121,9 @@ def main() -> None:
               f"{1000 * total / cycles:.1f} ms/cycle")
     print("note: physics and IK include the simulated motion itself (the paused clock runs it as fast as it can);\n"
           "the oracle bucket includes its privileged snapshot round-trips to the sim thread.")
+    verdict = "within" if own_ms <= 5.0 else "over"
+    print(f"harness's own work (FakeRobot, instant ScriptedVLM, no physics/rendering/model): "
+          f"{own_ms:.2f} ms/cycle over {own_cycles} cycles ({verdict} the 5 ms goal)")
 
 
 if __name__ == "__main__":

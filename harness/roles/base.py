@@ -28,8 +28,16 @@ def prompt_version(name: str) -> str:
     return first.removeprefix("# prompt:").strip()
 
 
+@cache
+def schema_json(schema: type[BaseModel]) -> str:
+    """A schema's JSON schema as compact text (built once per schema: pydantic takes ~15 ms)."""
+    return json.dumps(schema.model_json_schema(), separators=(",", ":"))
+
+
+@cache
 def system_message(prompt_name: str, schema: type[BaseModel]) -> Message:
-    schema_text = json.dumps(schema.model_json_schema(), separators=(",", ":"))
+    """A role's system message: its prompt file and its answer schema (the same every call)."""
+    schema_text = schema_json(schema)
     return Message.text("system", f"{load_prompt(prompt_name)}\n\nJSON schema of your answer:\n{schema_text}")
 
 

@@ -13,6 +13,7 @@ import json
 import re
 from dataclasses import dataclass
 from datetime import UTC, datetime
+from functools import cache
 from typing import Any
 
 import httpx
@@ -134,10 +135,16 @@ def encode_messages(messages: tuple[Message, ...], cfg: OpenAIConfig) -> list[di
     return out
 
 
+@cache
+def _schema_text(schema: type[BaseModel]) -> str:
+    """The compact JSON schema of an answer model, built once per model."""
+    return json.dumps(schema.model_json_schema(), separators=(",", ":"))
+
+
 def schema_hint(schema: type[BaseModel]) -> str:
     return (
         "Answer with exactly one JSON object (no prose, no code fences) that matches this JSON schema:\n"
-        + json.dumps(schema.model_json_schema(), separators=(",", ":"))
+        + _schema_text(schema)
     )
 
 
@@ -179,7 +186,7 @@ def build_payload(cfg: OpenAIConfig, schema: type[BaseModel], model: str, transc
             "type": "json_schema",
             "json_schema": {
                 "name": _SCHEMA_NAME_BAD.sub("_", schema.__name__)[:64] or "answer",
-                "schema": schema.model_json_schema(),
+                "schema": json.loads(_schema_text(schema)),
                 "strict": False,
             },
         }
