@@ -18,7 +18,9 @@ class Budgets(BaseModel):
 
     model_config = ConfigDict(frozen=True, extra="forbid")
 
-    wall_clock_s: float = Field(default=450.0, gt=0, description="episode wall-clock budget (paper: 450 s)")
+    wall_clock_s: float = Field(default=450.0, gt=0, description=(
+        "episode wall-clock budget (paper: 450 s for the base suites; a task may set its own, "
+        "e.g. 600 s for the online suites, used when a config leaves this unset)"))
     cycles_per_attempt: int = Field(default=12, ge=1)
     attempts_per_subgoal: int = Field(default=3, ge=1)
     replans: int = Field(default=2, ge=0)

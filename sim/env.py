@@ -42,6 +42,15 @@ def oracle_scene(snap: WorldSnapshot) -> OracleScene:
                        snap.gripper_gap_mm, snap.holding, snap.t_sim)
 
 
+def episode_config(config: EpisodeConfig, task: TaskSpec) -> EpisodeConfig:
+    """`config` with the task's wall-clock budget (`TaskSpec.wall_clock_s`: 600 s for the online
+    suites) unless the config sets one itself."""
+    if "wall_clock_s" in config.budgets.model_fields_set:
+        return config
+    budgets = config.budgets.model_copy(update={"wall_clock_s": task.wall_clock_s})
+    return config.model_copy(update={"budgets": budgets})
+
+
 def judge(snap: WorldSnapshot, goal: Goal) -> PlacementCheck:
     """The task's success predicate over simulator state, for the goal in force."""
     t, r = snap.obj(goal.target), snap.obj(goal.receiver)
@@ -86,7 +95,7 @@ class TaskEnv:
                     operator: OperatorChannel | None = None, frame_sink: FrameSink | None = None,
                     episode_id: str | None = None, per_role: dict[str, VLM] | None = None,
                     monitor_period_s: float = 1.0) -> dict[str, Any]:
-        config = config or EpisodeConfig()
+        config = episode_config(config or EpisodeConfig(), self.task)
         backend = backend or self.oracle()
         operator = operator or OperatorChannel()
         controller = Controller(self.robot, config.envelope, self.home_pos_mm, self.home_rpy_deg)
@@ -101,11 +110,13 @@ class TaskEnv:
         streamer = self.robot.pose_streamer(emit_poses)
         for hook in (tracker.control_hook, streamer):
             self.robot.add_control_hook(hook)
+        self.robot.reset_clock_stats()
         try:
             result = episode.run()
         finally:
             for hook in (tracker.control_hook, streamer):
                 self.robot.remove_control_hook(hook)
+        clock = self.robot.clock_stats()  # realtime: how far the simulation fell behind wall time
         if result.failure != "emergency_stop":
             self.robot.execute(WaitStep(SETTLE_S), CancelToken())  # let the scene come to rest before judging
         check = self.success()
@@ -120,7 +131,10 @@ class TaskEnv:
             "failure": failure,
             "failure_detail": result.failure_detail,
             "wall_time_s": result.wall_time_s,
+            "wall_clock_budget_s": config.budgets.wall_clock_s,
             "sim_time_s": round(self.robot.sim_time(), 3),
+            "clock_lag_s": None if clock is None else round(clock.lag_s, 3),
+            "max_backlog_s": None if clock is None else round(clock.max_backlog_s, 3),
             "cycles": result.cycles,
             "vlm_calls": result.vlm_calls,
             "replans": result.replans,

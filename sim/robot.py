@@ -3,8 +3,10 @@
 The stepping thread owns MjModel/MjData and the renderers (GL contexts are thread-bound). Other
 threads submit work through a queue and wait for its result; the thread publishes the latest
 state and observation into lock-protected slots. Clocks: "paused" (physics advances only while
-a step executes) and "realtime" (a background loop advances physics at wall-clock rate, 20 Hz,
-while idle, and steps are paced to wall-clock time).
+a step executes) and "realtime" (paper appendix F, `sim/clock.py`: one 50 ms control step is
+owed per 0.05 s of wall time; while idle the thread runs the owed steps, after a hold-up in
+bounded bursts so that calls are served between them, and a running step is paced to wall-clock
+time; `clock_stats()` says how far the simulation is behind).
 
 Control hooks (`add_control_hook`) run on the stepping thread after every control period that
 advances physics: each 50 ms step of a running RobotStep, and each idle tick in realtime mode
@@ -29,8 +31,9 @@ from harness.events import BodyPose, SceneDescriptionPayload, ScenePosesPayload
 from harness.robot import ActionOutcome, CancelToken, RobotStep
 from harness.state import CameraFrame, CameraModel, Observation, RobotState
 from sim import scene_stream
-from sim.armsim import CONTROL_DT, ArmSim, ControlHookError
+from sim.armsim import ArmSim, ControlHookError
 from sim.cameras import CAMERA_NAMES, DEFAULT_SIZE, camera_model
+from sim.clock import ClockStats, RealtimeClock
 from sim.errors import SimClosed, UnknownObject
 from sim.hooks import ControlHook, ControlHooks
 from sim.motion import MotionExecutor, SpeedLimits
@@ -82,6 +85,7 @@ class SimRobot:
         self._hooks = ControlHooks(name)
         self._idle_fault: ControlHookError | None = None  # a hook failed while idle: the next step reports it
         self._executing = False  # stepping-thread only
+        self._clock: RealtimeClock | None = RealtimeClock() if clock == "realtime" else None
         ready: Future[None] = Future()
         self._thread = threading.Thread(target=self._main, args=(ready,), name=f"{name}-sim", daemon=True)
         self._thread.start()
@@ -92,27 +96,25 @@ class SimRobot:
         try:
             self._sim = ArmSim(self.scene)
             self._exec = MotionExecutor(self._sim, self.speeds, self._halt)
-            if self.clock == "realtime":
+            if self._clock is not None:
                 self._sim.pace = self._pace
             self._sim.after_tick = self._after_tick
-            self._next_tick = time.monotonic()
             self._publish()
+            if self._clock is not None:
+                self._clock.start(float(self._sim.data.time))
         except BaseException as exc:  # noqa: BLE001 - handed to the constructor
             ready.set_exception(exc)
             return
         ready.set_result(None)
         try:
             while not self._stop.is_set():
-                timeout = None if self.clock == "paused" else max(0.0, self._next_tick - time.monotonic())
+                timeout = None
+                if self._clock is not None:
+                    self._catch_up(self._clock)
+                    timeout = self._clock.until_due_s(float(self._sim.data.time))
                 try:
                     job = self._jobs.get(timeout=timeout)
                 except queue.Empty:
-                    self._pace()
-                    self._sim.physics_step()
-                    try:
-                        self._after_tick()
-                    except ControlHookError as exc:
-                        self._idle_fault = exc
                     continue
                 if job is None:
                     break
@@ -130,11 +132,19 @@ class SimRobot:
             self._sim.rig.close()
             self._fail_pending()
 
+    def _catch_up(self, clock: RealtimeClock) -> None:
+        """Idle, realtime: run the control steps owed to wall time, at most one burst (the rest
+        carries over: the loop serves waiting calls first, then comes back)."""
+        for _ in range(clock.burst(float(self._sim.data.time))):
+            self._sim.physics_step()
+            try:
+                self._after_tick()
+            except ControlHookError as exc:
+                self._idle_fault = exc
+
     def _pace(self) -> None:
-        now = time.monotonic()
-        if self._next_tick > now:
-            time.sleep(self._next_tick - now)
-        self._next_tick = max(self._next_tick, time.monotonic() - CONTROL_DT) + CONTROL_DT
+        assert self._clock is not None
+        self._clock.pace(float(self._sim.data.time))
 
     def _publish(self) -> None:
         state = self._sim.robot_state()
@@ -269,6 +279,19 @@ class SimRobot:
     def sim_time(self) -> float:
         with self._lock:
             return self._t_sim
+
+    def clock_stats(self) -> ClockStats | None:
+        """Realtime clock: how far sim time is behind wall time now, and the largest backlog since
+        the clock started or `reset_clock_stats()`; None with the paused clock."""
+        if self._clock is None:
+            return None
+        return self._clock.stats(self.sim_time())
+
+    def reset_clock_stats(self) -> None:
+        """Start a new record of the largest backlog (an episode's start)."""
+        if self._clock is not None:
+            clock = self._clock
+            self.run_on_sim_thread(lambda sim: clock.reset_stats(float(sim.data.time)))
 
     def execute(self, step: RobotStep, cancel: CancelToken) -> ActionOutcome:
         self._halt.clear()

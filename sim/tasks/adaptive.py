@@ -9,17 +9,26 @@ original receiver, or during the pre-grasp approach) and the scene is kept.
 Stand-ins where our catalog differs from the paper's: "put the mug on the plate" for "put the
 bowl on the plate" (our bowl is a receiver), alphabet soup for orange juice. The paper's wine
 rack, stove and obstacle tasks need fixtures we do not model.
+
+Both are online suites: their episodes have a 600 s wall-clock budget (appendix F, "Episode
+setup and budget"), the base suites' 450 s.
 """
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 from sim.tasks.intervention_spec import InterventionSpec, ReplaceInstruction, displace, gripper_near, transport
 from sim.tasks.registry import register
-from sim.tasks.spec import TaskSpec
+from sim.tasks.spec import ONLINE_WALL_CLOCK_S, TaskSpec
 
 SCENE_SHIFT = "scene_shift"
 PROMPT_SHIFT = "prompt_shift"
 _SRC = "motormind-paper appendix F, {} task {}"
+
+
+def _online(*tasks: TaskSpec) -> tuple[TaskSpec, ...]:
+    return tuple(replace(t, wall_clock_s=ONLINE_WALL_CLOCK_S) for t in tasks)
 
 
 def _receiver_shift(task_id: str, instruction: str, target: str, receiver: str, relation: str,
@@ -36,7 +45,7 @@ def _target_shift(task_id: str, instruction: str, target: str, receiver: str, di
                     _SRC.format("scene shift", paper_task), ("target_shift",), (iv,))
 
 
-SCENE_SHIFT_TASKS: tuple[TaskSpec, ...] = (
+SCENE_SHIFT_TASKS: tuple[TaskSpec, ...] = _online(
     _receiver_shift("shift_receiver_ketchup_tray", "put the ketchup in the wooden tray", "ketchup_bottle",
                     "wooden_tray", "in", ("cream_cheese",), 1, 1),
     _receiver_shift("shift_receiver_mug_plate", "put the mug on the plate", "mug", "plate", "on", ("butter",), 1, 2),
@@ -56,7 +65,7 @@ SCENE_SHIFT_TASKS: tuple[TaskSpec, ...] = (
                     ("alphabet_soup",), 3, 10),
 )
 
-PROMPT_SHIFT_TASKS: tuple[TaskSpec, ...] = (
+PROMPT_SHIFT_TASKS: tuple[TaskSpec, ...] = _online(
     TaskSpec("prompt_ketchup_tray_to_plate", "put the ketchup in the wooden tray", PROMPT_SHIFT, "ketchup_bottle",
              "wooden_tray", "in", source=_SRC.format("prompt shift", 1), tags=("redirect_receiver",),
              interventions=(InterventionSpec(transport("ketchup_bottle", toward="wooden_tray"), ReplaceInstruction(

@@ -4,10 +4,14 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
+from harness.config import Budgets
 from sim.catalog import get_entry
 from sim.tasks.intervention_spec import InterventionSpec
 from sim.tasks.layout import Placement, sample_layout
 from sim.tasks.predicates import Relation
+
+BASE_WALL_CLOCK_S = Budgets().wall_clock_s  # the base suites: the paper's 450 s setting
+ONLINE_WALL_CLOCK_S = 600.0  # the online (adaptive) suites: "a 600 s wall-clock budget" (appendix F)
 
 
 @dataclass(frozen=True)
@@ -21,6 +25,9 @@ class TaskSpec:
     Adaptive tasks (paper appendix F) add `interventions` (triggered scene or prompt shifts, see
     sim.tasks.interventions), a `second_receiver` and `extra_targets` that the layout places
     because an intervention can redirect the goal to them.
+
+    `wall_clock_s` is the task's episode budget, used when the episode's config sets none
+    (`sim.env.episode_config`): 450 s for the base suites, 600 s for the online suites.
     """
 
     id: str
@@ -35,8 +42,11 @@ class TaskSpec:
     interventions: tuple[InterventionSpec, ...] = ()
     second_receiver: str | None = None
     extra_targets: tuple[str, ...] = ()
+    wall_clock_s: float = BASE_WALL_CLOCK_S
 
     def __post_init__(self) -> None:
+        if not self.wall_clock_s > 0:
+            raise ValueError(f"task {self.id}: wall_clock_s must be > 0, not {self.wall_clock_s!r}")
         for name in self.items:
             get_entry(name)  # raises with the valid names
         if get_entry(self.target).kind != "object":
@@ -79,4 +89,5 @@ class TaskSpec:
             "distractors": list(self.distractors),
             "source": self.source,
             "interventions": [iv.describe() for iv in self.interventions],
+            "wall_clock_s": self.wall_clock_s,
         }
