@@ -5,7 +5,6 @@ from __future__ import annotations
 
 import threading
 import time
-from typing import Any
 
 from harness.config import Budgets, EpisodeConfig
 from harness.episode import Episode
