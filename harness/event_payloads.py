@@ -137,7 +137,9 @@ class ActionStartPayload(_Strict):
 
 
 class ActionEndPayload(_Strict):
-    """The measured outcome of one action."""
+    """The measured outcome of one action. `holding` is derived from the gripper's measurement
+    (`gripper_commanded_mm` vs `gripper_width_mm`, `gripper_stalled`), never from contact;
+    None/False where an older log or embodiment did not report the command."""
 
     kind: Literal["action_end"] = "action_end"
     cycle: int
@@ -150,6 +152,8 @@ class ActionEndPayload(_Strict):
     holding: bool
     duration_s: float
     message: str = ""
+    gripper_commanded_mm: float | None = None
+    gripper_stalled: bool = False
 
 
 class AlertPayload(_Strict):

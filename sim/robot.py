@@ -172,7 +172,8 @@ class SimRobot:
             fault, self._idle_fault = self._idle_fault, None
             st = self._sim.robot_state()
             return ActionOutcome("fault", (0.0, 0.0, 0.0), 0.0, st.gripper_width_mm, st.holding, 0.0,
-                                 f"{fault} (while idle, before this step)")
+                                 f"{fault} (while idle, before this step)",
+                                 gripper_commanded_mm=st.gripper_commanded_mm, gripper_stalled=st.gripper_stalled)
         self._executing = True
         try:
             return self._exec.execute(step, cancel)
