@@ -47,7 +47,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         bus = EventBus(settings.ws_max_pending)
         bus.bind(asyncio.get_running_loop())
         runner = JobRunner(store, bus.publish_threadsafe, settings.max_concurrency, settings.frame_min_interval_s,
-                           str(settings.data_dir.resolve()))
+                           str(settings.data_dir.resolve()), endpoints=settings.endpoints)
         app.state.service = Service(settings, store, bus, runner, revision)
         app.state.dashboard = (await run_in_threadpool(start_dashboard, app.state.service, asyncio.get_running_loop())
                                if settings.dashboard else None)

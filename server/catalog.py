@@ -2,9 +2,11 @@
 
 from __future__ import annotations
 
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-ORACLE_DESCRIPTION = "ORACLE: privileged simulator state, not a VLM (test and demo backend)"
+if TYPE_CHECKING:
+    from server.endpoints import ModelEndpoint
+
 
 
 def tasks(suite: str | None = None) -> list[dict[str, Any]]:
@@ -49,13 +51,19 @@ def instruction(task_id: str) -> str:
     return get_task(task_id).instruction
 
 
-def backends() -> list[dict[str, Any]]:
-    from harness.vlm import registry
-    from server.backend_spec import BACKEND_NAMES
+def load_backends() -> None:
+    """Make sure the simulator's backends (the oracle) are in the VLM registry."""
+    import sim.backends  # noqa: F401  (registers on import)
 
-    described = {b.name: b.description for b in registry.available()}
-    described["oracle"] = ORACLE_DESCRIPTION
-    return [{"name": n, "description": described.get(n, n), "is_oracle": n == "oracle"} for n in BACKEND_NAMES]
+
+def backends(endpoints: list[ModelEndpoint] | None = None) -> list[dict[str, Any]]:
+    """The registered VLM backends; `openai` lists the configured endpoints and their models (never keys)."""
+    from harness.vlm import registry
+
+    load_backends()
+    public = [e.public() for e in endpoints or []]
+    return [{"name": b.name, "description": b.description, "is_oracle": b.is_oracle,
+             "endpoints": public if b.name == "openai" else []} for b in registry.available()]
 
 
 def safe_relative(path: str) -> bool:

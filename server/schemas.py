@@ -31,9 +31,10 @@ class JobCreate(BaseModel):
     tasks: list[str] = Field(min_length=1, max_length=200, description="task ids or suite names")
     seeds: list[StrictInt] = Field(default=[0], min_length=1, max_length=1000,
                                    description="JSON integers (not strings, booleans or floats)")
-    backend: BackendSpec = Field(default=BackendSpec(), description=(
+    backend: BackendSpec = Field(default_factory=BackendSpec, description=(
         "the model backend and its settings (`oracle`: privileged simulator state, a test/demo backend; "
-        "`openai`: any OpenAI-compatible server; `replay`: recorded exchanges). Recording and replay "
+        "`openai`: one of the server's configured endpoints by name, and one of its models (GET /backends); "
+        "a base_url is refused; `replay`: recorded exchanges). Recording and replay "
         "files are paths relative to the server's data directory"))
     clock: Literal["paused", "realtime"] = "paused"
     ablations: list[Ablation] = Field(default=[], max_length=len(ABLATIONS))
@@ -81,6 +82,8 @@ class Progress(BaseModel):
     done: int = Field(0, description="episodes that have ended, whatever their status")
     successes: int = Field(0, description="episodes the task predicate judged successful")
     success_rate: float | None = Field(None, description="successes / done so far")
+    superseded: int = Field(0, description="interrupted attempts that were re-run: kept on record, not counted "
+                            "in the figures above (each task and seed counts once, by its latest attempt)")
 
 
 class JobOut(BaseModel):
@@ -128,6 +131,10 @@ class EpisodeOut(BaseModel):
     started_at: float | None
     ended_at: float | None
     worker_pid: int | None
+    outcome_source: Literal["predicate", "operator"] | None = Field(
+        None, description="who judged `success`: the task's predicate (simulation) or an operator (no predicate)")
+    operator_outcome: dict[str, Any] | None = Field(
+        None, description="an operator's judgement of an episode without a predicate: success, by (role), at (time)")
 
 
 class EventsPage(BaseModel):
@@ -158,10 +165,21 @@ class CommandOut(BaseModel):
     error: str | None = None
 
 
+class EndpointOut(BaseModel):
+    name: str = Field(examples=["local-vllm"])
+    models: list[str] = Field(description="the models a job may choose on this endpoint")
+
+
 class BackendOut(BaseModel):
+    model_config = ConfigDict(json_schema_extra={"examples": [
+        {"name": "openai", "description": "OpenAI-compatible server", "is_oracle": False,
+         "endpoints": [{"name": "local-vllm", "models": ["qwen2.5-vl-7b-instruct"]}]}]})
+
     name: str
     description: str
     is_oracle: bool
+    endpoints: list[EndpointOut] = Field(default=[], description="openai: the server's configured endpoints; a job "
+                                         "names one and one of its models (URLs and keys stay server-side)")
 
 
 class HealthOut(BaseModel):

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+import logging
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -17,6 +18,7 @@ from server.schemas import EpisodeOut, JobCreate, JobOut, Progress
 from server.settings import Settings
 from server.store import TERMINAL_EPISODE, EpisodeRow, JobRow, Store
 
+log = logging.getLogger("motormind.audit")
 METRIC_KEYS = ("cycles", "vlm_calls", "wall_time_s", "sim_time_s", "replans", "subgoals_done", "subgoals_total",
                "backend", "oracle", "predicate")
 
@@ -37,6 +39,7 @@ class Service:
                 raise BadField(("body", "backend", name), "must be a relative path inside the data directory")
         if body.backend.name == "replay" and not body.backend.replay_from:
             raise BadField(("body", "backend", "replay_from"), "the replay backend needs replay_from")
+        self._check_endpoint(body)
         if body.backend.replay_from and not self.recording(body.backend.replay_from).is_file():
             raise BadField(("body", "backend", "replay_from"),
                            f"no recording {body.backend.replay_from!r} in the data directory's recordings")
@@ -58,6 +61,28 @@ class Service:
     def recording(self, name: str) -> Path:
         """Where a request's recording name lives (the worker resolves it the same way)."""
         return self.settings.data_dir.resolve() / "recordings" / name
+
+    def _check_endpoint(self, body: JobCreate) -> None:
+        """A job names a configured endpoint and one of its models; it never gives a URL."""
+        spec, loc = body.backend, ("body", "backend")
+        if spec.base_url is not None:
+            raise BadField((*loc, "base_url"), "a job names one of the server's model endpoints (GET /backends), "
+                           "never a URL: the server sends its keys only to endpoints it is configured with")
+        if spec.name != "openai":
+            return
+        names = [e.name for e in self.settings.endpoints]
+        if not spec.endpoint:
+            raise BadField((*loc, "endpoint"), "the openai backend needs an endpoint; configured: "
+                           f"{', '.join(names) or 'none (motormind serve --endpoints FILE)'}")
+        endpoint = self.settings.endpoint(spec.endpoint)
+        if endpoint is None:
+            raise BadField((*loc, "endpoint"), f"unknown endpoint {spec.endpoint!r}; configured: "
+                           f"{', '.join(names) or 'none'}")
+        for model in spec.models():
+            if model not in endpoint.models:
+                field = "model" if model == spec.model else "role_models"
+                raise BadField((*loc, field), f"model {model!r} is not allowed on endpoint {endpoint.name!r}; "
+                               f"allowed: {', '.join(endpoint.models)}")
 
     def _check_size(self, n: int) -> None:
         per_job, queued_max = self.settings.max_episodes_per_job, self.settings.max_queued_episodes
@@ -83,11 +108,11 @@ class Service:
     @staticmethod
     def job_out(row: JobRow, counts: dict[str, int], episode_ids: list[str]) -> JobOut:
         spec = row.spec
-        by_status = {k: v for k, v in counts.items() if k != "success"}
+        by_status = {k: v for k, v in counts.items() if k not in ("success", "superseded")}
         total = sum(by_status.values())
         done = sum(by_status.get(k, 0) for k in TERMINAL_STATUSES)
         successes = counts.get("success", 0)
-        progress = Progress(total=total, done=done, successes=successes,
+        progress = Progress(total=total, done=done, successes=successes, superseded=counts.get("superseded", 0),
                             success_rate=round(successes / done, 4) if done else None, **by_status)
         return JobOut(id=row.id, status=row.status, created_at=row.created_at,  # type: ignore[arg-type]
                       updated_at=row.updated_at, tasks=spec.get("tasks", []), seeds=spec.get("seeds", []),
@@ -104,8 +129,10 @@ class Service:
 
     def resume(self, job_id: str, rerun_interrupted: bool) -> JobOut:
         job = self.job(job_id)
-        if job.status not in ("interrupted", "cancelled"):
-            raise Conflict(f"job {job_id} is {job.status}; only an interrupted or cancelled job can be resumed")
+        rerunnable = rerun_interrupted and job.status == "finished" and job.progress.interrupted > 0
+        if job.status not in ("interrupted", "cancelled") and not rerunnable:
+            raise Conflict(f"job {job_id} is {job.status}; only an interrupted or cancelled job can be resumed "
+                           "(or a finished one with interrupted episodes, with rerun_interrupted=true)")
         self.store.resume_job(job_id, rerun_interrupted)
         self.store.refresh_job(job_id)
         self.runner.wake()
@@ -126,15 +153,23 @@ class Service:
                           success=row.success, failure=row.failure, failure_detail=row.failure_detail,
                           metrics={k: summary[k] for k in METRIC_KEYS if k in summary}, events=row.last_seq + 1,
                           created_at=row.created_at, started_at=row.started_at, ended_at=row.ended_at,
-                          worker_pid=row.worker_pid if row.status == "running" else None)
+                          worker_pid=row.worker_pid if row.status == "running" else None,
+                          outcome_source=summary.get("outcome_source") or ("predicate" if summary.get("predicate")
+                                                                           else None),
+                          operator_outcome=summary.get("operator_outcome"))
 
-    def set_outcome(self, episode_id: str, success: bool) -> None:
-        """Record an operator's judgement of an ended episode (a real robot has no success predicate)."""
-        status = self.store.set_outcome(episode_id, success)
+    def set_outcome(self, episode_id: str, success: bool, by: str = "operator") -> None:
+        """Record an operator's judgement of an ended episode that has no success predicate (a real
+        robot); the simulator's predicate is never overridden."""
+        status, predicate = self.store.set_outcome(episode_id, success, by)
         if status is None:
             raise NotFound(f"no episode {episode_id!r}")
         if status not in TERMINAL_EPISODE:
             raise Conflict(f"episode {episode_id} is {status}; mark the outcome once it has ended")
+        if predicate is not None:
+            raise Conflict(f"episode {episode_id} was judged by the task's success predicate ({predicate}); an "
+                           "operator outcome is for episodes without one (a real robot)")
+        log.info("operator outcome: episode %s marked %s by %s", episode_id, "success" if success else "failure", by)
 
     def command(self, episode_id: str, kind: str, arg: str = "") -> dict[str, Any]:
         row = self.episode_row(episode_id)

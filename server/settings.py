@@ -4,8 +4,10 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from pydantic import Field, SecretStr, field_validator
+from pydantic import Field, SecretStr, field_validator, model_validator
 from pydantic_settings import BaseSettings, SettingsConfigDict
+
+from server.endpoints import ModelEndpoint, check_unique, load_file
 
 LOOPBACK_HOSTS = ("127.0.0.1", "localhost", "::1")
 
@@ -35,11 +37,24 @@ class Settings(BaseSettings):
     dashboard: bool = Field(default=True, description="start the viser dashboard beside the API")
     max_episodes_per_job: int = Field(default=500, ge=1, le=10_000, description="episodes one job may hold")
     max_queued_episodes: int = Field(default=2000, ge=1, description="episodes waiting to run over all jobs")
+    endpoints: list[ModelEndpoint] = Field(default_factory=list, description="model endpoints jobs may name "
+                                           "(JSON list; see server/endpoints.py)")
+    endpoints_file: Path | None = Field(default=None, description="TOML or JSON file of model endpoints")
 
     @field_validator("operator_token", "viewer_token")
     @classmethod
     def _empty_is_none(cls, v: SecretStr | None) -> SecretStr | None:
         return None if v is None or not v.get_secret_value() else v
+
+    @model_validator(mode="after")
+    def _load_endpoints(self) -> Settings:
+        if self.endpoints_file is not None:
+            self.endpoints = [*self.endpoints, *load_file(self.endpoints_file)]
+        check_unique(self.endpoints)
+        return self
+
+    def endpoint(self, name: str) -> ModelEndpoint | None:
+        return next((e for e in self.endpoints if e.name == name), None)
 
     @property
     def db_url(self) -> str:

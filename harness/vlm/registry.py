@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import threading
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
 from pydantic import ValidationError
@@ -24,6 +24,7 @@ from harness.vlm.protocol import VLM
 from harness.vlm.replay import ReplayVLM
 
 Factory = Callable[..., VLM]
+Check = Callable[..., str]
 
 
 class UnknownBackendError(HarnessError, LookupError):
@@ -39,17 +40,21 @@ class BackendInfo:
     name: str
     description: str
     is_oracle: bool = False
+    check: Check | None = field(default=None, compare=False, repr=False)
 
 
 _lock = threading.Lock()
 _backends: dict[str, tuple[BackendInfo, Factory]] = {}
 
 
-def register(name: str, factory: Factory, description: str, is_oracle: bool = False, *, replace: bool = False) -> None:
+def register(name: str, factory: Factory, description: str, is_oracle: bool = False, *, replace: bool = False,
+             check: Check | None = None) -> None:
     """Register `factory(**settings) -> VLM` under `name`.
 
-    Registering the same factory again is a no-op; a different factory under a taken name
-    raises ValueError unless `replace=True`.
+    `check(**settings) -> str`, when given, validates settings without building anything (a job
+    is checked when it is submitted, long before its backend is built) and describes them in a
+    few words; it raises ValueError with the valid options. Registering the same factory again
+    is a no-op; a different factory under a taken name raises ValueError unless `replace=True`.
     """
     if not name or not name.strip():
         raise ValueError("a backend needs a non-empty name")
@@ -57,7 +62,7 @@ def register(name: str, factory: Factory, description: str, is_oracle: bool = Fa
         existing = _backends.get(name)
         if existing is not None and existing[1] is not factory and not replace:
             raise ValueError(f"a VLM backend named {name!r} is already registered ({existing[0].description})")
-        _backends[name] = (BackendInfo(name=name, description=description, is_oracle=is_oracle), factory)
+        _backends[name] = (BackendInfo(name=name, description=description, is_oracle=is_oracle, check=check), factory)
 
 
 def unregister(name: str) -> None:
@@ -82,6 +87,23 @@ def info(name: str) -> BackendInfo:
     if entry is None:
         raise _unknown(name)
     return entry[0]
+
+
+def check(name: str, **settings: Any) -> str:
+    """Validate `settings` for backend `name` without building it; returns their description.
+
+    Raises UnknownBackendError for an unregistered name and BackendConfigError (a ValueError)
+    when the backend's check refuses the settings.
+    """
+    backend_info = info(name)
+    if backend_info.check is None:
+        return backend_info.description
+    try:
+        return backend_info.check(**settings)
+    except (TypeError, ValueError) as exc:
+        if isinstance(exc, HarnessError):
+            raise
+        raise BackendConfigError(f"bad settings for VLM backend {name!r}: {exc}") from exc
 
 
 def create(name: str, **settings: Any) -> VLM:

@@ -25,14 +25,14 @@ def register(sub: Any) -> None:
 
 
 def add_run_arguments(p: argparse.ArgumentParser) -> None:
-    from server.backend_spec import BACKEND_NAMES
+    from server.backend_spec import backend_names
 
     p.add_argument("task", help="task id (see `motormind tasks`)")
     p.add_argument("--seed", type=int, default=0, help="layout seed (default 0)")
     p.add_argument("--json", action="store_true", help="print one JSON summary object as the last line")
     p.add_argument("--quiet", action="store_true", help="no per-cycle progress lines")
     b = p.add_argument_group("backend")
-    b.add_argument("--backend", default="oracle", choices=BACKEND_NAMES,
+    b.add_argument("--backend", default="oracle", choices=backend_names(),
                    help="'oracle' reads privileged simulator state (test/demo, not a VLM); 'openai' any "
                         "OpenAI-compatible server; 'replay' a recorded episode")
     b.add_argument("--base-url", help="openai: server URL, e.g. http://127.0.0.1:8001/v1 (default $OPENAI_BASE_URL)")

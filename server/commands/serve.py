@@ -19,6 +19,9 @@ def register(sub: Any) -> None:
     serve.add_argument("--dashboard-port", type=int, help="viser dashboard port, loopback (default 8080)")
     serve.add_argument("--data-dir", type=Path, help="data directory (default ./.motormind)")
     serve.add_argument("--db", help="database URL (default: SQLite in the data directory)")
+    serve.add_argument("--endpoints", dest="endpoints_file", type=Path, metavar="FILE",
+                       help="model endpoints jobs may name (TOML or JSON: name, base_url, api_key_env or "
+                            "api_key_file, models); keys go only to these URLs")
     serve.add_argument("--max-concurrency", type=int, help="episodes run at once (default 2; 0: queue only)")
     serve.add_argument("--log-level", default="info", choices=("critical", "error", "warning", "info", "debug"))
     serve.set_defaults(handler=cmd_serve)
@@ -34,7 +37,7 @@ def register(sub: Any) -> None:
 def settings_from(args: argparse.Namespace) -> Settings:
     from pydantic import ValidationError
 
-    keys = ("host", "port", "dashboard_port", "data_dir", "db", "max_concurrency")
+    keys = ("host", "port", "dashboard_port", "data_dir", "db", "max_concurrency", "endpoints_file")
     overrides = {k: getattr(args, k) for k in keys if getattr(args, k, None) is not None}
     try:
         return Settings(**overrides)

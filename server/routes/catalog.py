@@ -26,9 +26,10 @@ def list_tasks(_: Annotated[Role, Depends(viewer)],
 
 
 @router.get("/backends", tags=["backends"], responses=ERRORS, response_model=list[BackendOut])
-def list_backends(_: Annotated[Role, Depends(viewer)]) -> list[dict[str, Any]]:
-    """VLM backends a job may name; `is_oracle` marks privileged simulator backends."""
-    return catalog.backends()
+def list_backends(svc: Annotated[Service, Depends(service)], _: Annotated[Role, Depends(viewer)]) -> list[dict[str, Any]]:
+    """VLM backends a job may name (those registered); `is_oracle` marks privileged simulator backends;
+    `openai` lists the configured model endpoints and their models (never a URL or a key)."""
+    return catalog.backends(svc.settings.endpoints)
 
 
 @router.get("/health", tags=["health"], response_model=HealthOut)

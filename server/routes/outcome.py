@@ -21,8 +21,9 @@ class OutcomeIn(BaseModel):
 
 
 @router.post("/episodes/{episode_id}/outcome", tags=["episodes"], responses={**ERRORS, **NOT_FOUND, **CONFLICT})
-def mark_outcome(svc: Svc, _: Annotated[Role, Depends(operator)], episode_id: EpisodeId,
+def mark_outcome(svc: Svc, role: Annotated[Role, Depends(operator)], episode_id: EpisodeId,
                  body: OutcomeIn) -> dict[str, Any]:
-    """Record an operator's judgement of an ended episode (a real robot has no success predicate)."""
-    svc.set_outcome(episode_id, body.success)
+    """Record an operator's judgement of an ended episode that has no success predicate (a real robot);
+    an episode the task's predicate judged is refused (409): its verdict is never overridden."""
+    svc.set_outcome(episode_id, body.success, by=role)
     return {"episode_id": episode_id, "success": body.success, "source": "operator"}

@@ -15,12 +15,13 @@ import queue
 import signal
 import threading
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from multiprocessing.connection import Connection
 from multiprocessing.process import BaseProcess
 from typing import Any
 
+from server.endpoints import EndpointError, ModelEndpoint
 from server.runner.persist import Persister
 from server.runner.worker import run_worker
 from server.store import EpisodeRow, Store
@@ -54,8 +55,9 @@ def exit_reason(code: int | None) -> str:
 
 class JobRunner:
     def __init__(self, store: Store, publish: Publish, max_concurrency: int, frame_min_interval_s: float = 0.5,
-                 data_dir: str = ".motormind") -> None:
+                 data_dir: str = ".motormind", endpoints: Sequence[ModelEndpoint] = ()) -> None:
         self.store, self.data_dir = store, data_dir
+        self.endpoints = {e.name: e for e in endpoints}
         self.max_concurrency = max_concurrency
         self._ctx = mp.get_context("spawn")
         self._workers: dict[str, Worker] = {}
@@ -154,6 +156,19 @@ class JobRunner:
                     self.store.finish_episode(ep.id, "failed", None, "worker_start_failed", f"{type(err).__name__}: {err}")
                     self.store.refresh_job(ep.job_id)
 
+    def _endpoint(self, backend: dict[str, Any]) -> dict[str, Any] | None:
+        """The configured endpoint an openai job named, resolved now (its key read from its source)."""
+        if backend.get("name") != "openai":
+            return None
+        endpoint = self.endpoints.get(str(backend.get("endpoint")))
+        if endpoint is None:
+            raise EndpointError(f"endpoint {backend.get('endpoint')!r} is not configured on this server")
+        wanted = [m for m in [backend.get("model"), *(backend.get("role_models") or {}).values()] if m]
+        refused = [m for m in wanted if m not in endpoint.models]
+        if refused:
+            raise EndpointError(f"model {refused[0]!r} is not allowed on endpoint {endpoint.name!r}")
+        return endpoint.resolved()
+
     def _launch(self, ep: EpisodeRow) -> None:
         job = self.store.get_job(ep.job_id)
         spec = dict(job.spec if job else {})
@@ -161,6 +176,9 @@ class JobRunner:
                        "backend": spec.get("backend") or {"name": "oracle"},
                        "data_dir": self.data_dir,
                        "config": {"ablations": list(spec.get("ablations") or []), "budgets": spec.get("budgets") or {}}}
+        endpoint = self._endpoint(worker_spec["backend"])
+        if endpoint is not None:
+            worker_spec["endpoint"] = endpoint  # URL and key, from the configuration; never stored
         out_r, out_w = self._ctx.Pipe(duplex=False)
         cmd_r, cmd_w = self._ctx.Pipe(duplex=False)
         proc = self._ctx.Process(target=run_worker, args=(worker_spec, out_w, cmd_r), name=f"episode-{ep.id}",

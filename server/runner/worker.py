@@ -69,8 +69,11 @@ def _commands(cmd: Connection, operator: OperatorChannel, outbox: queue.Queue[An
             outbox.put(("ack", {"command": kind, "ok": False, "error": str(err)}))
 
 
-def make_backend(spec: dict[str, Any], env: Any, data_dir: str) -> VLM:
-    """The episode's VLM from the job's `BackendSpec`; file names are resolved under `data_dir`."""
+def make_backend(spec: dict[str, Any], env: Any, data_dir: str, endpoint: dict[str, Any] | None = None) -> VLM:
+    """The episode's VLM from the job's `BackendSpec`; file names are resolved under `data_dir`.
+
+    An openai backend runs only against `endpoint`, the server's resolution of the endpoint the
+    job named (URL and key from the server's configuration): never a URL from the request."""
     from pathlib import Path
 
     from server.backend_spec import BackendSpec
@@ -86,7 +89,10 @@ def make_backend(spec: dict[str, Any], env: Any, data_dir: str) -> VLM:
         path = recordings / fields["record_to"]
         path.parent.mkdir(parents=True, exist_ok=True)
         fields["record_to"] = str(path)
-    return BackendSpec.model_validate(fields).build(env)
+    backend = BackendSpec.model_validate(fields)
+    if backend.name == "openai" and (endpoint is None or backend.base_url):
+        raise ValueError("a service job's openai backend needs one of the server's configured endpoints")
+    return backend.build(env, endpoint if backend.name == "openai" else None)
 
 
 def run_worker(spec: dict[str, Any], out: Connection, cmd: Connection) -> None:
@@ -112,7 +118,8 @@ def run_worker(spec: dict[str, Any], out: Connection, cmd: Connection) -> None:
 
         config = EpisodeConfig.model_validate(spec.get("config") or {})
         with TaskEnv(get_task(spec["task"]), seed=int(spec["seed"]), clock=spec.get("clock", "paused")) as env:
-            summary = env.run_episode(config, backend=make_backend(spec.get("backend") or {}, env, spec["data_dir"]), sinks=[sink],
+            summary = env.run_episode(config, backend=make_backend(spec.get("backend") or {}, env, spec["data_dir"],
+                                                                   spec.get("endpoint")), sinks=[sink],
                                       operator=operator, frame_sink=frame_sink, episode_id=spec["episode_id"])
         outbox.put(("done", summary))
     except BaseException as err:

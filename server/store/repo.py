@@ -75,20 +75,31 @@ class Store:
             return list(s.scalars(q.limit(limit).offset(offset)))
 
     def job_counts(self, job_ids: Iterable[str]) -> dict[str, dict[str, int]]:
-        """Per job: episodes by status, plus `success` (episodes judged successful)."""
+        """Per job: episodes by status, `success` (episodes judged successful) and `superseded`.
+
+        Only the latest attempt of each (task, seed) counts: an interrupted episode that was
+        re-run stays in the record, counted as `superseded`, not in the job's figures."""
         ids = list(job_ids)
         out: dict[str, dict[str, int]] = {j: {} for j in ids}
         if not ids:
             return out
+        latest = (select(EpisodeRow.job_id, EpisodeRow.idx, func.max(EpisodeRow.attempt).label("attempt"))
+                  .where(EpisodeRow.job_id.in_(ids)).group_by(EpisodeRow.job_id, EpisodeRow.idx).subquery())
         with self.session() as s:
             rows = s.execute(select(EpisodeRow.job_id, EpisodeRow.status, EpisodeRow.success, func.count())
-                             .where(EpisodeRow.job_id.in_(ids))
+                             .join(latest, (latest.c.job_id == EpisodeRow.job_id) & (latest.c.idx == EpisodeRow.idx)
+                                   & (latest.c.attempt == EpisodeRow.attempt))
                              .group_by(EpisodeRow.job_id, EpisodeRow.status, EpisodeRow.success))
             for job_id, status, success, n in rows:
                 counts = out[job_id]
                 counts[status] = counts.get(status, 0) + n
                 if success:
                     counts["success"] = counts.get("success", 0) + n
+            for job_id, n in s.execute(select(EpisodeRow.job_id, func.count()).where(EpisodeRow.job_id.in_(ids))
+                                       .group_by(EpisodeRow.job_id)):
+                superseded = n - sum(v for k, v in out[job_id].items() if k != "success")
+                if superseded:
+                    out[job_id]["superseded"] = superseded
         return out
 
     def refresh_job(self, job_id: str) -> str:
@@ -135,17 +146,22 @@ class Store:
                                             EpisodeRow.idx.desc())
             return list(s.scalars(q.limit(limit)))
 
-    def set_outcome(self, episode_id: str, success: bool) -> str | None:
-        """Record an operator's success judgement of an ended episode, in one transaction. Returns the
-        episode's status (None: no such episode); the outcome is written only when it is terminal."""
+    def set_outcome(self, episode_id: str, success: bool, by: str) -> tuple[str | None, str | None]:
+        """Record an operator's success judgement of an ended episode without a success predicate
+        (a real robot), in one transaction, with who and when. Returns (the episode's status or
+        None when there is no such episode, the predicate's verdict when it has one); nothing is
+        written unless the episode has ended and has no predicate."""
         with self.session() as s, s.begin():
             row = s.get(EpisodeRow, episode_id)
             if row is None:
-                return None
-            if row.status in TERMINAL_EPISODE:
+                return None, None
+            summary = row.summary or {}
+            predicate = summary.get("predicate") or None
+            if row.status in TERMINAL_EPISODE and predicate is None:
                 row.success = success
-                row.summary = {**(row.summary or {}), "outcome_source": "operator"}
-            return row.status
+                row.summary = {**summary, "outcome_source": "operator",
+                               "operator_outcome": {"success": success, "by": by, "at": time.time()}}
+            return row.status, predicate
 
     def next_queued(self, limit: int) -> list[EpisodeRow]:
         """Queued episodes of active jobs, oldest job first, in batch order."""

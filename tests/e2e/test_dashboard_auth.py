@@ -72,7 +72,7 @@ def test_outcome_route_is_for_operators_and_ended_episodes(live: Live) -> None:
                         headers={"Authorization": f"Bearer {VIEWER}"})
     assert viewer.status_code == 403
     r = live.http.post(f"/episodes/{eid}/outcome", json={"success": False})
-    assert r.status_code == 200 and r.json() == {"episode_id": eid, "success": False, "source": "operator"}
-    assert live.episode(eid)["success"] is False
+    assert r.status_code == 409 and "predicate" in r.text  # the simulator's predicate judged it: never overridden
+    assert live.episode(eid)["success"] is True and live.episode(eid)["outcome_source"] == "predicate"
     assert live.http.post("/episodes/nope/outcome", json={"success": True}).status_code == 404
     assert live.http.post(f"/episodes/{eid}/outcome", json={"success": "maybe"}).status_code == 422

@@ -59,9 +59,10 @@ def test_websocket_since_takes_ascii_digits_only(client: TestClient, since: str)
     job = client.post("/jobs", json={"tasks": [TASK], "seeds": [0]}).json()
     eid = job["episode_ids"][0]
     client.app.state.service.store.finish_episode(eid, "finished", True, None)  # type: ignore[attr-defined]
-    with client.websocket_connect(f"/ws/episodes/{eid}?since=0") as ws:  # the well-formed one streams
+    host = {"Host": "127.0.0.1:8000"}  # the test client's WebSocket says "testserver" otherwise
+    with client.websocket_connect(f"/ws/episodes/{eid}?since=0", headers=host) as ws:  # well formed: it streams
         assert ws.receive_json()["type"] == "status"
-    with client.websocket_connect(f"/ws/episodes/{eid}?since={since}") as ws, \
+    with client.websocket_connect(f"/ws/episodes/{eid}?since={since}", headers=host) as ws, \
             pytest.raises(WebSocketDisconnect) as closed:
         ws.receive_json()
     assert closed.value.code == 1008 and "since" in closed.value.reason

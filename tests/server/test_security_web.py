@@ -87,9 +87,13 @@ def test_websocket_with_a_foreign_host_is_refused(client: TestClient) -> None:
     _, ep = _queued_job(client)
     from starlette.websockets import WebSocketDisconnect
 
-    with pytest.raises(WebSocketDisconnect), \
+    client.app.state.service.store.finish_episode(ep, "finished", True, None)  # type: ignore[attr-defined]
+    with client.websocket_connect(f"/ws/episodes/{ep}", headers={"Host": "127.0.0.1:8000"}) as ws:
+        assert ws.receive_json()["type"] == "status"  # a loopback Host is served
+    with pytest.raises(WebSocketDisconnect) as refused, \
             client.websocket_connect(f"/ws/episodes/{ep}", headers={"Host": "evil.example"}) as ws:
         ws.receive_json()
+    assert "Host" in refused.value.reason
 
 
 # ---- item 4: tokens never reach a log -------------------------------------------------------
