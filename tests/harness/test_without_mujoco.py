@@ -10,7 +10,7 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[2]
 FAKE_TESTS = ["tests/harness/test_controller_fake.py", "tests/harness/test_loop_fake.py",
-              "tests/harness/test_operator_fake.py"]
+              "tests/harness/test_operator_fake.py", "tests/harness/test_testing_doubles.py"]
 
 # A meta-path hook that refuses the simulator, its dependencies and every non-harness package.
 BLOCKER = r"""
