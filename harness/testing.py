@@ -51,7 +51,7 @@ from harness.robot import (
 from harness.state import GRIPPER_REACHED_MM, CameraFrame, CameraModel, GripperReading, Observation, RobotState, Vec3
 from harness.vlm.protocol import T, VLMRequest, VLMResult
 
-__all__ = ["FakeObject", "FakeRobot", "ScriptedVLM", "SubstepHook", "quiet_monitor"]
+__all__ = ["FakeObject", "FakeRobot", "ScriptedCall", "ScriptedVLM", "SubstepHook", "default_camera", "quiet_monitor"]
 
 # -------------------------------------------------------------------------------------------
 # FakeRobot
