@@ -4,8 +4,10 @@
 service exposes it at `/dashboard/` behind its tokens) and a worker thread that owns every view:
 stream messages, GUI actions and the periodic episode-list refresh are all posted to it, and it
 redraws the views that changed. The proxy tells viser who a client is with two headers on the
-WebSocket upgrade: `X-MotorMind-Role` and `X-MotorMind-Proxy` (a secret shared in-process), so a
-client that reaches viser's port directly gets a read-only view.
+WebSocket upgrade: `X-MotorMind-Role` and `X-MotorMind-Proxy` (a secret made at each start and
+shared in-process). viser's handshake checks the secret on every request, page and WebSocket
+alike: a client that reaches viser's port directly, bypassing the proxy, gets a 403 and nothing
+else (no episode ids, plans or camera images).
 """
 
 from __future__ import annotations
@@ -44,6 +46,7 @@ class Dashboard:
         self._episodes_key: tuple[Any, ...] = ()
         self.server = viser.ViserServer(host="127.0.0.1", port=port, label="MotorMind", verbose=False)
         self.port = int(self.server.get_port())
+        _require_secret(self.port, self.secret)
         self.server.scene.set_up_direction("+z")
         self.server.scene.configure_default_lights(True, cast_shadow=False)  # shadows: most of a software render
         self.server.scene.configure_environment_map(None)  # so is the environment map; light it plainly instead
@@ -132,6 +135,41 @@ class Dashboard:
         for view in list(self.views.values()):
             view.close()
         self.server.stop()
+
+
+def _require_secret(port: int, secret: str) -> None:
+    """Make viser's own server refuse every request that lacks the proxy's secret header.
+
+    viser has no hook for this, but its websockets server reads `process_request` for each new
+    connection: find that server (the one listening on `port`) and wrap its hook with the check.
+    Refuses to go on (RuntimeError) if it cannot, rather than serve the dashboard unguarded.
+    """
+    import gc
+    import http
+
+    from websockets.asyncio.server import Server, ServerConnection
+    from websockets.http11 import Request
+
+    def listens_on(obj: Server) -> bool:
+        sockets = obj.server.sockets if getattr(obj, "server", None) is not None else ()
+        return any(s.getsockname()[1] == port for s in sockets)
+
+    found = [o for o in gc.get_objects() if isinstance(o, Server) and listens_on(o)]
+    if len(found) != 1:
+        raise RuntimeError(f"cannot guard viser's port {port}: found {len(found)} websockets servers on it")
+    ws_server = found[0]
+    inner = ws_server.process_request
+
+    def check(connection: ServerConnection, request: Request) -> Any:
+        if not secrets.compare_digest(str(request.headers.get(SECRET_HEADER, "")), secret):
+            return connection.respond(http.HTTPStatus.FORBIDDEN, "only the MotorMind service may connect here\n")
+        return inner(connection, request) if inner is not None else None
+
+    ws_server.process_request = check
+    for conn in list(ws_server.connections):  # anyone who slipped in before the check was installed
+        if not secrets.compare_digest(str(conn.request.headers.get(SECRET_HEADER, "")) if conn.request else "",
+                                      secret):
+            ws_server.loop.call_soon_threadsafe(conn.transport.abort)  # viser's loop owns the transport
 
 
 def start_dashboard(control: Control, port: int = 8080, secret: str | None = None) -> Dashboard:

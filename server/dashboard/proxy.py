@@ -19,11 +19,15 @@ from starlette.background import BackgroundTask
 PASSED_HEADERS = ("content-type", "content-encoding", "content-length")
 
 
-async def forward_page(port: int, path: str, accept_encoding: str) -> StreamingResponse:
-    """GET `path` from viser on `port` and stream it back (never cached)."""
+async def forward_page(port: int, path: str, accept_encoding: str, secret: str) -> StreamingResponse:
+    """GET `path` from viser on `port` and stream it back (never cached); `secret` is the proxy's
+    header that viser's port requires of every request."""
+    from web.dashboard import SECRET_HEADER
+
     client = httpx.AsyncClient(timeout=30)
     upstream = await client.send(client.build_request(
-        "GET", f"http://127.0.0.1:{port}/{path}", headers={"Accept-Encoding": accept_encoding}), stream=True)
+        "GET", f"http://127.0.0.1:{port}/{path}", headers={"Accept-Encoding": accept_encoding, SECRET_HEADER: secret}),
+        stream=True)
 
     async def body() -> AsyncIterator[bytes]:
         async for chunk in upstream.aiter_raw():

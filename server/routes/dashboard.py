@@ -45,7 +45,7 @@ async def dashboard_page(request: Request, path: str) -> Response:
     dash = getattr(request.app.state, "dashboard", None)
     if dash is None:
         return HTMLResponse("<h1>503: the dashboard is not running on this server</h1>", 503)
-    return await forward_page(dash.port, path, request.headers.get("accept-encoding", "identity"))
+    return await forward_page(dash.port, path, request.headers.get("accept-encoding", "identity"), dash.secret)
 
 
 @router.websocket("/dashboard")

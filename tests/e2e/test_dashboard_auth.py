@@ -9,6 +9,7 @@ from collections.abc import Iterator
 import httpx
 import pytest
 import viser
+from websockets.exceptions import InvalidStatus
 from websockets.sync.client import connect
 
 from tests.e2e.dashlive import dashboard_server
@@ -55,13 +56,21 @@ def test_websocket_keeps_the_subprotocol_and_tells_viser_the_role(live: Live) ->
             with pytest.raises(Exception) as closed:
                 ws.recv(timeout=10)
             assert getattr(closed.value, "rcvd", None) is not None and closed.value.rcvd.code == 1008  # type: ignore[attr-defined]
+
+
+def test_viser_port_serves_nothing_without_the_proxy_secret(live: Live) -> None:
+    """Only the service's proxy reaches viser: its own port refuses the handshake and the page."""
     dash = live.app.state.dashboard
     before = set(dash.server._websock_server._live_connections)
     direct = f"ws://127.0.0.1:{dash.port}/"
-    with connect(direct, subprotocols=[PROTOCOL], additional_headers={"X-MotorMind-Role": "operator"}) as ws:  # type: ignore[list-item]
-        ws.recv(timeout=10)
-        new = wait_for(lambda: set(dash.server._websock_server._live_connections) - before, bool, 10, "the connection")
-        assert [dash.role_of(cid) for cid in new] == [None]  # a forged role without the proxy's secret: read-only
+    for headers in ({}, {"X-MotorMind-Role": "operator"}, {"X-MotorMind-Proxy": "guess", "Origin": "http://evil.example"}):
+        with pytest.raises(InvalidStatus) as refused, \
+                connect(direct, subprotocols=[PROTOCOL], additional_headers=headers, open_timeout=10) as ws:  # type: ignore[list-item]
+            ws.recv(timeout=5)  # reached only if the handshake was accepted
+        assert refused.value.response.status_code == 403
+    assert set(dash.server._websock_server._live_connections) == before  # no client was ever registered
+    page = httpx.get(f"http://127.0.0.1:{dash.port}/")
+    assert page.status_code == 403 and "<div id=\"root\">" not in page.text
 
 
 def test_outcome_route_is_for_operators_and_ended_episodes(live: Live) -> None:
