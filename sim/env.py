@@ -18,7 +18,7 @@ from harness.operator import OperatorChannel
 from harness.robot import CancelToken, WaitStep
 from harness.vlm.protocol import VLM
 from sim.catalog import get_entry
-from sim.oracle import Goal, ObjectView, OracleScene, OracleVLM
+from sim.oracle import Goal, ObjectView, OracleMode, OracleScene, OracleVLM
 from sim.oracle.goal_parse import parse_goal
 from sim.oracle.noise import OracleNoise
 from sim.robot import Clock, SimRobot
@@ -82,10 +82,12 @@ class TaskEnv:
     def close(self) -> None:
         self.robot.close()
 
-    def oracle(self, noise: OracleNoise | None = None) -> OracleVLM:
-        """The oracle backend for this scene (privileged state; seeded by the episode seed)."""
+    def oracle(self, noise: OracleNoise | None = None, mode: OracleMode = "perception") -> OracleVLM:
+        """The oracle backend for this scene (seeded by the episode seed). `mode` "perception":
+        its Locator sees segmentation renders and its Executor only the request's inputs;
+        "privileged": its Executor reads true poses (see `sim.oracle.backend`)."""
         return OracleVLM(lambda: oracle_scene(self.robot.snapshot()), lambda: self.goal, self.robot.segmentation,
-                         noise=noise, seed=self.seed)
+                         noise=noise, seed=self.seed, mode=mode)
 
     def success(self) -> PlacementCheck:
         return judge(self.robot.snapshot(), self.goal)

@@ -1,6 +1,6 @@
-"""The oracle backend: privileged simulator state, answered in the model's own JSON."""
+"""The oracle backend: simulator state (perception or privileged mode), answered in the model's own JSON."""
 
-from sim.oracle.backend import ORACLE_MODEL, Goal, OracleVLM
+from sim.oracle.backend import ORACLE_MODEL, ORACLE_MODES, Goal, OracleMode, OracleVLM
 from sim.oracle.view import ObjectView, OracleScene
 
-__all__ = ["ORACLE_MODEL", "Goal", "ObjectView", "OracleScene", "OracleVLM"]
+__all__ = ["ORACLE_MODEL", "ORACLE_MODES", "Goal", "OracleMode", "ObjectView", "OracleScene", "OracleVLM"]

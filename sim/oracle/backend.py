@@ -1,9 +1,18 @@
-"""The oracle VLM backend: privileged simulator state in, the same JSON a model must produce out.
+"""The oracle VLM backend: simulator state in, the same JSON a model must produce out.
 
 It is a test and demo backend, labelled as the oracle in every result and event. Its answers
 are serialised to JSON text and then parsed and validated exactly like a real model's answer
 (a malformed answer is re-asked, as a real client does). It only reads the simulation: it never
 moves, attaches or teleports anything.
+
+Two modes. `perception` (the default): the Locator answers with boxes from segmentation renders
+of the cameras, labelled in words, and the Executor acts only on the request's inputs (the
+triangulated target estimate and its offset, the measured robot state, the subgoal) plus the
+catalog sizes of the named objects (`sim.oracle.perception`), so images, boxes, triangulation
+and offsets decide every episode. `privileged`: the Executor reads true object poses
+(`sim.oracle.policy`), for harness tests that must not depend on perception. In both modes the
+Planner, Verifier, Monitors and Memory answer from ground truth, as a competent model would,
+with their own seeded error rates (`sim.oracle.noise`).
 """
 
 from __future__ import annotations
@@ -13,7 +22,7 @@ import threading
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Any, TypeVar
+from typing import Any, Literal, TypeVar, get_args
 
 from pydantic import BaseModel, ValidationError
 
@@ -21,13 +30,16 @@ from harness.errors import VLMError
 from harness.roles.inputs import ExecutorInput, LocatorInput, MemoryInput, MonitorInput, VerifierInput
 from harness.vlm.jsonparse import JSONExtractionError, extract_json_object
 from harness.vlm.protocol import T, VLMRequest, VLMResult
-from sim.oracle import roles
+from sim.catalog import get_entry
+from sim.oracle import perception, roles
 from sim.oracle.noise import NoiseSource, OracleNoise
 from sim.oracle.policy import pick, place
 from sim.oracle.view import OracleScene
 from sim.tasks.predicates import Relation
 
 InputT = TypeVar("InputT", bound=BaseModel)
+OracleMode = Literal["perception", "privileged"]
+ORACLE_MODES: tuple[str, ...] = get_args(OracleMode)
 ORACLE_MODEL = "oracle (privileged simulator state)"
 MAX_REASKS = 2
 
@@ -43,19 +55,28 @@ class Goal:
 
 
 class OracleVLM:
-    """Answers every harness role from ground truth, with an optional seeded error model."""
+    """Answers every harness role, in `mode` "perception" (default) or "privileged" (see the
+    module docstring), with an optional seeded error model."""
 
     name = "oracle"
     is_oracle = True
 
     def __init__(self, scene: Callable[[], OracleScene], goal: Callable[[], Goal],
-                 segment: roles.Segmenter | None = None, noise: OracleNoise | None = None, seed: int = 0) -> None:
+                 segment: roles.Segmenter | None = None, noise: OracleNoise | None = None, seed: int = 0,
+                 mode: OracleMode = "perception") -> None:
+        if mode not in ORACLE_MODES:
+            raise VLMError(f"unknown oracle mode {mode!r}; valid: {', '.join(ORACLE_MODES)}")
+        if mode == "perception" and segment is None:
+            raise VLMError("the perception-mode oracle needs a segmenter (its Locator sees segmentation renders)")
+        self.mode: OracleMode = mode
+        self.model = f"oracle ({'perception: boxes from renders' if mode == 'perception' else 'privileged simulator state'})"
         self._scene, self._goal, self._segment = scene, goal, segment
         self.noise = noise or OracleNoise()
         self._rng = NoiseSource(self.noise, seed)
         self._watch = roles.SceneWatch()
         self._lock = threading.Lock()
         self._approach: str | None = None  # the object the current approach goes for (wrong_target noise)
+        self._approach_for: str | None = None  # the target that approach was chosen for (perception mode)
         self.injected: dict[str, int] = {}
         self._handlers: dict[str, Callable[[VLMRequest[Any]], dict[str, Any]]] = {
             "planner": self._plan, "replanner": self._plan, "executor": self._execute, "verifier": self._verify,
@@ -71,7 +92,7 @@ class OracleVLM:
         delay = self._rng.latency_s()
         if delay:
             time.sleep(delay)
-        answer = json.dumps(handler(request))
+        answer = json.dumps(_complete(request.schema, handler(request)))
         attempts = 0
         while True:
             attempts += 1
@@ -87,7 +108,7 @@ class OracleVLM:
                     raise VLMError(f"oracle answer for {request.role} failed validation after "
                                    f"{MAX_REASKS} re-asks: {err}") from None
         return VLMResult(value=value, raw_text=text, latency_s=time.perf_counter() - start, backend=self.name,
-                         model=ORACLE_MODEL, attempts=attempts)
+                         model=self.model, attempts=attempts)
 
     def _count(self, kind: str) -> None:
         with self._lock:
@@ -100,8 +121,10 @@ class OracleVLM:
         return roles.plan(g.target, g.receiver, g.relation, scene)
 
     def _execute(self, request: VLMRequest[Any]) -> dict[str, Any]:
-        g, scene = self._goal(), self._scene()
         inputs = _inputs(request, ExecutorInput)
+        if self.mode == "perception":
+            return self._perturb(self._execute_perceived(inputs))
+        g, scene = self._goal(), self._scene()
         if inputs.first_cycle:
             with self._lock:
                 self._approach = None  # first cycle of an attempt: the approach is chosen afresh
@@ -115,6 +138,19 @@ class OracleVLM:
         else:  # no plan (the no-planner ablation): the whole task in one subgoal
             answer = pick(scene, self._approach_target(scene, g)) | {"done": False}
         return self._perturb(answer)
+
+    def _execute_perceived(self, inputs: ExecutorInput) -> dict[str, Any]:
+        """The Executor from the request's inputs only; the goal says which object the
+        instruction names (its catalog size is prior knowledge), never where it is."""
+        g = self._goal()
+        obj = get_entry(g.target)
+        expects = inputs.subgoal.expects_holding
+        if expects is False:
+            segment = self._segment
+            assert segment is not None
+            return perception.place(inputs, obj, get_entry(g.receiver), g.relation,
+                                    looks_over=lambda: perception.under_gripper(segment, g.receiver, g.target))
+        return perception.pick(inputs, obj)
 
     def _approach_target(self, scene: OracleScene, g: Goal) -> str:
         with self._lock:
@@ -144,8 +180,18 @@ class OracleVLM:
     def _verify(self, request: VLMRequest[Any]) -> dict[str, Any]:
         with self._lock:
             self._approach = None  # an attempt ended: the next approach is chosen afresh
+        verdict = self._true_verdict(_inputs(request, VerifierInput))
+        if verdict["success"] and self._rng.happens(self.noise.verifier_false_failure):
+            self._count("verifier_false_failure")
+            return {"success": False, "reason": "I do not think the step happened", "confidence": 0.6}
+        if not verdict["success"] and self._rng.happens(self.noise.verifier_false_success):
+            self._count("verifier_false_success")
+            return {"success": True, "reason": "the step looks done", "confidence": 0.6}
+        return verdict
+
+    def _true_verdict(self, inputs: VerifierInput) -> dict[str, Any]:
         g, scene = self._goal(), self._scene()
-        sub = _inputs(request, VerifierInput).subgoal
+        sub = inputs.subgoal
         check = scene.placement(g.target, g.receiver, g.relation)
         human = g.target.replace("_", " ")
         if sub is None or sub.expects_holding is None:
@@ -168,13 +214,45 @@ class OracleVLM:
 
     def _memory(self, request: VLMRequest[Any]) -> dict[str, Any]:
         g = self._goal()
-        return roles.memory(self._scene(), g.target, g.receiver, g.relation, list(_inputs(request, MemoryInput).log))
+        return roles.memory(self._scene(), g.target, g.receiver, g.relation, list(_inputs(request, MemoryInput).log),
+                            positions=self.mode == "privileged")
 
     def _locate(self, request: VLMRequest[Any]) -> dict[str, Any]:
         if self._segment is None:
             return {"detections": []}
         inputs = _inputs(request, LocatorInput)
-        return roles.locate_boxes(self._segment, inputs.target.strip().replace(" ", "_"), list(inputs.cameras))
+        target = inputs.target.strip().replace(" ", "_")
+        if self.mode == "privileged":
+            return roles.locate_boxes(self._segment, target, list(inputs.cameras))
+        scene = self._scene()
+        def is_object(name: str) -> bool:
+            return name in scene.objects and scene.obj(name).entry.kind == "object"
+
+        confused = self._confusion(target, scene) if is_object(target) else None
+        return perception.perceive_boxes(self._segment, target, list(inputs.cameras), self._rng, confused,
+                                         is_object, self._count)
+
+    def _confusion(self, target: str, scene: OracleScene) -> str | None:
+        """Perception mode's `wrong_target`: the distractor this attempt's Locator takes for the
+        target (chosen once per attempt, None when it sees the right one)."""
+        with self._lock:
+            if self._approach is None or self._approach_for != target:
+                self._approach_for = target
+                distractors = sorted(n for n, o in scene.objects.items() if o.entry.kind == "object" and n != target)
+                wrong = bool(distractors) and self._rng.happens(self.noise.wrong_target)
+                self._approach = self._rng.choice(distractors) if wrong else target
+                if wrong:
+                    self.injected["wrong_target"] = self.injected.get("wrong_target", 0) + 1
+            return None if self._approach == target else self._approach
+
+
+def _complete(schema: type[BaseModel], answer: dict[str, Any]) -> dict[str, Any]:
+    """The answer with every field of its schema spelled out (defaults included), as a strict
+    model would send it; an answer the schema refuses is left for the validation below."""
+    try:
+        return schema.model_validate(answer).model_dump(mode="json")
+    except ValidationError:
+        return answer
 
 
 def _inputs(request: VLMRequest[Any], kind: type[InputT]) -> InputT:

@@ -4,6 +4,13 @@
 before it is (and drops the command); `malformed`: the answer text is broken JSON (the backend
 re-asks, as a real client would); `ineffective_motion`: move distances undershoot to 30 %;
 `latency_ms`: mean delay per call, with jitter.
+
+Perception mode only (the Locator answers from segmentation renders): `locator_wrong_box`: in one
+camera the box labelled as the target is drawn on a distractor; `locator_miss`: the target is not
+reported in one camera. In perception mode `wrong_target` is the Locator's mistake too: for a
+whole attempt every view's target box is drawn on one distractor, so the estimate lands on it.
+The Verifier (ground truth in both modes): `verifier_false_success`: a failed step is judged a
+success; `verifier_false_failure`: a step that succeeded is judged a failure.
 """
 
 from __future__ import annotations
@@ -14,7 +21,8 @@ from dataclasses import dataclass, fields
 
 from sim.errors import SimError
 
-RATE_FIELDS = ("wrong_target", "premature_done", "malformed", "ineffective_motion")
+RATE_FIELDS = ("wrong_target", "premature_done", "malformed", "ineffective_motion", "locator_wrong_box",
+               "locator_miss", "verifier_false_success", "verifier_false_failure")
 
 
 @dataclass(frozen=True)
@@ -23,6 +31,10 @@ class OracleNoise:
     premature_done: float = 0.0
     malformed: float = 0.0
     ineffective_motion: float = 0.0
+    locator_wrong_box: float = 0.0
+    locator_miss: float = 0.0
+    verifier_false_success: float = 0.0
+    verifier_false_failure: float = 0.0
     latency_ms: float = 0.0
 
     def __post_init__(self) -> None:

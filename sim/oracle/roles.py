@@ -81,13 +81,16 @@ class SceneWatch:
         return {"level": "none", "category": "none", "message": ""}
 
 
-def memory(scene: OracleScene, target: str, receiver: str, relation: Relation, log: list[str]) -> dict[str, Any]:
+def memory(scene: OracleScene, target: str, receiver: str, relation: Relation, log: list[str],
+           positions: bool = True) -> dict[str, Any]:
+    """The memory note. `positions=False` (the perception-mode oracle) leaves out the true object
+    positions, which a model's memory could not know and which would reach the Executor."""
     t, r = scene.obj(target), scene.obj(receiver)
     check = scene.placement(target, receiver, relation)
     held = f"holding the {scene.holding.replace('_', ' ')}" if scene.holding else "holding nothing"
     facts = [f"{target} at ({t.pos_mm[0]:.0f}, {t.pos_mm[1]:.0f}, {t.pos_mm[2]:.0f}) mm",
-             f"{receiver} at ({r.pos_mm[0]:.0f}, {r.pos_mm[1]:.0f}) mm", held,
-             f"{target} is {check.explain()}"]
+             f"{receiver} at ({r.pos_mm[0]:.0f}, {r.pos_mm[1]:.0f}) mm"] if positions else []
+    facts += [held, f"{target} is {check.explain()}"]
     failures = [line for line in log if "failed" in line]
     note = f"{len(log)} new events; {held}; the {target.replace('_', ' ')} is {check.explain()}."
     if failures:

@@ -1,0 +1,243 @@
+"""The perception-mode oracle: its Locator sees segmentation renders, its Executor sees only
+what the harness tells a real model.
+
+Locator: one box per camera per visible scene item, computed from that camera's segmentation
+render and labelled with the item's name in words ("cream cheese"), so the harness must match
+labels to pick the target's boxes. Seeded noise puts the target's label on a distractor's box
+(`locator_wrong_box`, one camera; `wrong_target`, every camera for a whole attempt) or drops the
+target's box (`locator_miss`).
+
+Executor: reads `ExecutorInput` only — the measured robot state, the `TargetView` (the
+triangulated estimate and its offset from the tool, measured this cycle), the subgoal — plus
+prior knowledge a model has about the named objects: their catalog sizes (for grasp and
+release heights) and that things rest on the table. It never reads a pose from the simulator:
+a wrong box or a stale offset makes it miss exactly as it would make a model miss.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from typing import Any
+
+import numpy as np
+
+from harness.roles.inputs import ExecutorInput, TargetView
+from sim.catalog import CatalogEntry
+from sim.oracle.noise import NoiseSource
+from sim.oracle.policy import MAX_MOVE_MM, MIN_GRASP_Z_MM, PAD_ABOVE_TCP_MM, Z_TOL_MM, Proposal, _moves
+from sim.oracle.roles import Segmenter
+
+TRAVEL_Z_MM = 190.0  # tool height for travel with empty fingers: above the tallest catalog object (140 mm) + clearance
+XY_TOL_MM = 4.0
+HELD_XY_MM = 35.0  # a located target this close to the tool (in xy) is the one between the fingers
+MIN_PIXELS = 4
+MAX_CARRY_Z_MM = 520.0
+
+
+def words(name: str) -> str:
+    return name.replace("_", " ")
+
+
+# ---- Locator --------------------------------------------------------------------------------
+def visible_boxes(segment: Segmenter, cameras: list[str]) -> dict[str, dict[str, list[float]]]:
+    """{camera: {item name: [x0, y0, x1, y1]}} for every scene item seen in each camera."""
+    out: dict[str, dict[str, list[float]]] = {}
+    for cam in cameras:
+        labels, names = segment(cam)
+        seen: dict[str, list[float]] = {}
+        for idx, name in enumerate(names):
+            ys, xs = np.nonzero(labels == idx)
+            if xs.size >= MIN_PIXELS:
+                seen[name] = [float(xs.min()), float(ys.min()), float(xs.max() + 1), float(ys.max() + 1)]
+        out[cam] = seen
+    return out
+
+
+def perceive_boxes(segment: Segmenter, target: str, cameras: list[str], rng: NoiseSource,
+                   confused_with: str | None = None, objects: Callable[[str], bool] = lambda _n: True,
+                   count: Callable[[str], None] = lambda _k: None) -> dict[str, Any]:
+    """The Locator's answer: every visible item's box, labelled in words. `confused_with`: a
+    distractor whose boxes carry the target's label in every view (and the target's the
+    distractor's), the `wrong_target` mistake. `objects(name)`: whether an item is a graspable
+    object (a wrong box goes on another object, never on a receiver)."""
+    seen = visible_boxes(segment, cameras)
+    detections: list[dict[str, Any]] = []
+    for cam in cameras:
+        boxes = dict(seen.get(cam, {}))
+        if confused_with is not None and confused_with in boxes:
+            mine = boxes.pop(target, None)
+            boxes[target] = boxes.pop(confused_with)
+            if mine is not None:
+                boxes[confused_with] = mine
+        elif target in boxes:
+            others = [n for n in boxes if n != target and objects(n)]
+            if others and rng.happens(rng.noise.locator_wrong_box):
+                count("locator_wrong_box")
+                other = rng.choice(sorted(others))
+                boxes[target], boxes[other] = boxes[other], boxes[target]
+            elif rng.happens(rng.noise.locator_miss):
+                count("locator_miss")
+                del boxes[target]
+        order = sorted(boxes, key=lambda n: (n != target, n))  # the requested target first, then context
+        detections += [{"camera": cam, "label": words(n), "box": boxes[n]} for n in order]
+    return {"detections": detections[:32]}
+
+
+def under_gripper(segment: Segmenter, receiver: str, held: str) -> bool:
+    """Whether the wrist image shows `receiver` below the gripper: its pixels span the image's
+    centre column, and its rows reach the centre or the rows of the `held` object, which hides
+    what is right below the fingers. A model looks at its wrist image before letting go; this is
+    that look, from the same render the Locator's boxes come from."""
+    labels, names = segment("wrist")
+    if receiver not in names:
+        return False
+    ys, xs = np.nonzero(labels == names.index(receiver))
+    if xs.size < MIN_PIXELS:
+        return False
+    h, w = labels.shape
+    if not xs.min() < w / 2 < xs.max():
+        return False
+    if ys.min() < h / 2 < ys.max():
+        return True
+    hy = np.nonzero(labels == names.index(held))[0] if held in names else np.array([], dtype=np.int64)
+    return bool(hy.size >= MIN_PIXELS and ys.min() <= hy.max() and hy.min() <= ys.max())
+
+
+# ---- Executor -------------------------------------------------------------------------------
+def grasp_height_mm(obj: CatalogEntry, bottom_mm: float) -> float:
+    """Tool height for a top-down grasp of `obj` resting at `bottom_mm`: the pads ~30 mm below the
+    top of a tall object, mid-height on a short one (catalog size: prior knowledge, not a pose)."""
+    h = obj.height_mm
+    return max(bottom_mm + h - 30.0 - PAD_ABOVE_TCP_MM, bottom_mm + h / 2 - PAD_ABOVE_TCP_MM, MIN_GRASP_Z_MM)
+
+
+def hang_mm(obj: CatalogEntry) -> float:
+    """How far the held object's bottom hangs below the tool point, for a grasp made as above."""
+    return grasp_height_mm(obj, 0.0)
+
+
+def resting_bottom_mm(obj: CatalogEntry, target: TargetView) -> float:
+    """Where the object's bottom is, from the estimate: the box centres triangulate near the
+    object's middle, so half its catalog height below; never below the table."""
+    assert target.position_mm is not None
+    return max(0.0, target.position_mm[2] - obj.height_mm / 2)
+
+
+def _located(t: TargetView | None) -> bool:
+    return t is not None and t.located and t.position_mm is not None and t.offset_mm is not None
+
+
+def _not_located(inputs: ExecutorInput) -> Proposal:
+    """No estimate: the arm may hide the target from a camera, so take it home (out of the
+    views) and end the attempt, so that the next attempt locates the target again. Without any
+    target line (a subgoal with no target: nothing was located), end the attempt as is."""
+    if inputs.target is None:
+        return {"assessment": "no target position was given for this step and I cannot ground it myself; "
+                              "ending the attempt", "done": True}
+    return {"assessment": f"the {words(inputs.target.label)} is not located in the camera views; moving the arm "
+                          "home, out of the cameras' way, so it can be located again", "done": True,
+            "command": {"actions": [{"type": "home"}]}, "expect": "the arm out of the views"}
+
+
+def pick(inputs: ExecutorInput, obj: CatalogEntry) -> Proposal:
+    """Approach the estimate, descend to the catalog grasp height, close; lift once held."""
+    r, t = inputs.robot, inputs.target
+    tx, ty, tz = r.tool_pos_mm
+    label = words(obj.name)
+    near = _located(t) and t is not None and t.offset_mm is not None and math.hypot(*t.offset_mm[:2]) < HELD_XY_MM
+    if r.holding:
+        if _located(t) and not near:
+            return {"assessment": f"holding something, but the {label} is located away from the gripper; "
+                                  "releasing it", "done": False,
+                    "command": {"actions": [{"type": "gripper", "state": "open"}] + _moves((0, 0, 60.0))},
+                    "expect": "the gripper empty"}
+        lift_z = min(TRAVEL_Z_MM + hang_mm(obj), MAX_CARRY_Z_MM)
+        if tz >= lift_z - Z_TOL_MM:
+            return {"assessment": f"holding the {label} clear of the table", "done": True}
+        return {"assessment": f"holding the {label}; lifting it", "done": True,
+                "command": {"actions": _moves((0, 0, lift_z - tz))}, "expect": "the object rises with the gripper"}
+    opened = r.gripper_width_mm >= obj.width_mm + 15.0 and not r.gripper_closed
+    if r.gripper_closed:
+        # Closed and not holding (shut on nothing, or blocked on the object's top): the estimate
+        # this attempt acted on is wrong or stale (the object may have moved). Open, back off, and
+        # end the attempt so that the next one locates it again.
+        rise = max(0.0, TRAVEL_Z_MM - tz)
+        return {"assessment": f"the gripper closed without the {label}: the estimate I used is wrong or stale; "
+                              "opening and backing off", "done": True,
+                "command": {"actions": [{"type": "gripper", "state": "open"}] + _moves((0, 0, rise))},
+                "expect": "the gripper open above the scene"}
+    if not _located(t):
+        return _not_located(inputs)
+    assert t is not None and t.offset_mm is not None
+    dx, dy, _ = t.offset_mm
+    dist = math.hypot(dx, dy)
+    actions: list[dict[str, Any]] = []
+    if dist > XY_TOL_MM:
+        if not opened:
+            actions.append({"type": "gripper", "state": "open"})
+        if tz < TRAVEL_Z_MM - Z_TOL_MM:
+            actions += _moves((0, 0, TRAVEL_Z_MM - tz))
+        actions += _moves((dx, dy, 0.0))
+        return {"assessment": f"the {label} is {dist:.0f} mm away ({t.label} estimate); moving above it",
+                "done": False, "command": {"actions": actions}, "expect": "tool above the object"}
+    if not opened:
+        return {"assessment": "above the object but the gripper is not open", "done": False,
+                "command": {"actions": [{"type": "gripper", "state": "open"}] + _moves((0, 0, max(0.0, TRAVEL_Z_MM - tz)))}}
+    gz = grasp_height_mm(obj, resting_bottom_mm(obj, t))
+    actions = _moves((0, 0, gz - tz)) if abs(tz - gz) > Z_TOL_MM else []
+    actions.append({"type": "gripper", "state": "close"})
+    return {"assessment": f"above the {label}; descending to {gz:.0f} mm and closing", "done": False,
+            "command": {"actions": actions}, "expect": "the object between the closed fingers"}
+
+
+MOVED_AWAY = "is not under the gripper in the wrist image"
+MAX_WAITS = 2
+
+
+def place(inputs: ExecutorInput, obj: CatalogEntry, receiver: CatalogEntry, relation: str,
+          looks_over: Callable[[], bool] = lambda: True) -> Proposal:
+    """Carry the held object over the receiver's estimate, lower it to the receiver's floor
+    (catalog), release and retreat; done with the release. `looks_over()`: whether the wrist
+    image shows the receiver below the gripper, checked before letting go; when it does not
+    (the receiver moved since it was located), wait for a new estimate (a Monitor alert makes the
+    harness locate again), and after `MAX_WAITS` waits end the attempt so the next one locates it."""
+    r, t = inputs.robot, inputs.target
+    tx, ty, tz = r.tool_pos_mm
+    label, rec = words(obj.name), words(receiver.name)
+    hang = hang_mm(obj)
+    carry_z = min(TRAVEL_Z_MM + hang, MAX_CARRY_Z_MM)
+    if not r.holding:
+        over = _located(t) and t is not None and t.offset_mm is not None and \
+            math.hypot(*t.offset_mm[:2]) < min(receiver.inner_half_mm or (40.0, 40.0))
+        if over and not r.gripper_closed:
+            retreat = max(0.0, TRAVEL_Z_MM - tz)
+            cmd = {"actions": _moves((0, 0, min(retreat, MAX_MOVE_MM)))} if retreat > Z_TOL_MM else None
+            return {"assessment": f"released the {label} over the {rec}", "done": True,
+                    **({"command": cmd} if cmd else {})}
+        return {"assessment": f"the {label} is not in the gripper, so it cannot be placed from here", "done": True}
+    if not _located(t):
+        return _not_located(inputs)
+    assert t is not None and t.offset_mm is not None and t.position_mm is not None
+    dx, dy, _ = t.offset_mm
+    if math.hypot(dx, dy) > XY_TOL_MM * 1.5:
+        actions = _moves((0, 0, carry_z - tz)) if tz < carry_z - Z_TOL_MM else []
+        actions += _moves((dx, dy, 0.0))
+        return {"assessment": f"carrying the {label} towards the {rec}", "done": False,
+                "command": {"actions": actions}, "expect": "the object above the receiver"}
+    if not looks_over():
+        waited = sum(MOVED_AWAY in h for h in inputs.history)
+        if waited >= MAX_WAITS:
+            return {"assessment": f"the {rec} {MOVED_AWAY} and no new estimate came; ending the attempt so it is "
+                                  "located again", "done": True}
+        return {"assessment": f"the {rec} {MOVED_AWAY}: it has moved since it was located; waiting for a new "
+                              "estimate", "done": False, "command": {"actions": [{"type": "wait", "seconds": 1.0}]},
+                "expect": "a new estimate of the receiver"}
+    rec_bottom = max(0.0, t.position_mm[2] - receiver.height_mm / 2)
+    release_z = rec_bottom + receiver.floor_top_mm + 12.0 + hang
+    actions = _moves((0, 0, release_z - tz)) if abs(release_z - tz) > Z_TOL_MM else []
+    actions.append({"type": "gripper", "state": "open"})
+    actions += _moves((0, 0, 80.0))
+    return {"assessment": f"above the {rec}; lowering and releasing", "done": True,
+            "command": {"actions": actions}, "expect": f"the object rests {relation} the receiver"}
+
