@@ -44,6 +44,7 @@ class Dashboard:
         self._closing = threading.Event()
         self._next_refresh = 0.0
         self._episodes_key: tuple[Any, ...] = ()
+        self._unlisted: set[int] = set()  # views that have not been given the episode list yet
         self.server = viser.ViserServer(host="127.0.0.1", port=port, label="MotorMind", verbose=False)
         self.port = int(self.server.get_port())
         _require_secret(self.port, self.secret)
@@ -76,10 +77,12 @@ class Dashboard:
         role = self.role_of(client.client_id)
         view = View(self, client, role)
         self.views[client.client_id] = view
+        self._unlisted.add(client.client_id)
         self._next_refresh = 0.0
 
     def _disconnect(self, client_id: int) -> None:
         view = self.views.pop(client_id, None)
+        self._unlisted.discard(client_id)
         if view is not None:
             view.close()
 
@@ -123,11 +126,12 @@ class Dashboard:
         episodes = self.control.episodes(30)
         self.episode_info = {e["id"]: e for e in episodes}
         key = tuple((e["id"], e["status"]) for e in episodes)
-        if key == self._episodes_key:
-            return
-        self._episodes_key = key
-        for view in list(self.views.values()):
-            self._call(view.on_episodes, episodes)
+        changed, self._episodes_key = key != self._episodes_key, key
+        # every view when the list changed; a newly connected one in any case (it has none yet)
+        targets = list(self.views) if changed else [cid for cid in self._unlisted if cid in self.views]
+        self._unlisted.clear()
+        for cid in targets:
+            self._call(self.views[cid].on_episodes, episodes)
 
     def stop(self) -> None:
         self._closing.set()
