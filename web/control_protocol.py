@@ -30,6 +30,11 @@ class Control(Protocol):
         """Names of the VLM backends a launch may pick."""
         ...
 
+    def endpoints(self) -> list[dict[str, Any]]:
+        """The server's configured model endpoints an openai launch may name: each `name` and
+        its `models` (never a URL or a key)."""
+        ...
+
     def episodes(self, limit: int = 50) -> list[dict[str, Any]]:
         """Recent episodes, newest first."""
         ...

@@ -23,6 +23,7 @@ from typing import Any
 import viser
 
 from web.control_protocol import Control
+from web.operator_panel import model_choices
 from web.view import View
 
 log = logging.getLogger("motormind.dashboard")
@@ -38,6 +39,7 @@ class Dashboard:
         self.secret = secret or secrets.token_urlsafe(24)
         self.task_ids = [str(t["id"]) for t in control.tasks()]
         self.backend_names = list(control.backends())
+        self.model_choices = model_choices(control.endpoints())
         self.episode_info: dict[str, dict[str, Any]] = {}
         self.views: dict[int, View] = {}
         self._queue: queue.Queue[tuple[Callable[..., None], tuple[Any, ...]]] = queue.Queue()

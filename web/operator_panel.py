@@ -20,6 +20,7 @@ if TYPE_CHECKING:
 
 FOLLOW_LATEST = "follow the latest episode"
 NO_EPISODES = "(no stored episodes)"
+NO_ENDPOINTS = "(no model endpoints configured)"
 SPEEDS = ("0.5x", "1x", "2x", "5x", "10x")
 
 
@@ -40,8 +41,7 @@ class Controls:
     clock: Any = None
     latency_ms: Any = None
     noise: Any = None
-    base_url: Any = None
-    model: Any = None
+    model: Any = None  # openai: "endpoint · model", one of the server's configured pairs
     ablations: dict[str, Any] = field(default_factory=dict)
     launch: Any = None
     replay_pick: Any = None
@@ -59,7 +59,14 @@ def _user(handler: Callable[[viser.GuiEvent[Any]], None]) -> Callable[[viser.Gui
     return wrapped
 
 
-def build_controls(view: View, gui: viser.GuiApi, tasks: list[str], backends: list[str]) -> Controls:
+def model_choices(endpoints: list[dict[str, Any]]) -> dict[str, tuple[str, str]]:
+    """The launch form's model options: label "endpoint · model" -> (endpoint, model), from the
+    server's configured endpoints (names and models only: the form never sees a URL or a key)."""
+    return {f"{e['name']} · {m}": (str(e["name"]), str(m)) for e in endpoints for m in e.get("models", [])}
+
+
+def build_controls(view: View, gui: viser.GuiApi, tasks: list[str], backends: list[str],
+                   models: dict[str, tuple[str, str]] | None = None) -> Controls:
     c = Controls()
     operator = view.role == "operator"
     tabs = gui.add_tab_group(order=1)
@@ -94,12 +101,13 @@ def build_controls(view: View, gui: viser.GuiApi, tasks: list[str], backends: li
             c.clock = gui.add_dropdown("Clock", ("paused", "realtime"), initial_value="paused")
             c.latency_ms = gui.add_number("Oracle latency (ms)", 0, min=0, max=60000, step=10)
             c.noise = gui.add_text("Oracle noise", "", hint="e.g. wrong_target=0.2,premature_done=0.1")
-            c.base_url = gui.add_text("Model server", "", hint="openai: e.g. http://127.0.0.1:8001/v1")
-            c.model = gui.add_text("Model", "", hint="openai: model name (the key comes from the server's env)")
+            labels = tuple(models or ()) or (NO_ENDPOINTS,)
+            c.model = gui.add_dropdown("Model (openai)", labels, initial_value=labels[0],
+                                       hint="openai: one of the server's configured endpoints and models")
             for name in ABLATIONS:
                 c.ablations[name] = gui.add_checkbox(name, False)
             c.launch = gui.add_button("Launch", color="blue", icon=viser.Icon.ROCKET)
-            c.launch.on_click(lambda _: view.act("launch", _launch_spec(c)))
+            c.launch.on_click(lambda _: view.act("launch", _launch_spec(c, models or {})))
     with tabs.add_tab("Replay", viser.Icon.HISTORY):
         c.replay_pick = gui.add_dropdown("Stored episode", (NO_EPISODES,), initial_value=NO_EPISODES)
         c.replay_open = gui.add_button("Open replay", icon=viser.Icon.FOLDER_OPEN)
@@ -112,17 +120,19 @@ def build_controls(view: View, gui: viser.GuiApi, tasks: list[str], backends: li
     return c
 
 
-def _launch_spec(c: Controls) -> dict[str, Any]:
+def _launch_spec(c: Controls, models: dict[str, tuple[str, str]]) -> dict[str, Any]:
+    endpoint, model = models.get(str(c.model.value), ("", ""))
     return launch_spec(task=str(c.task.value), seed=int(c.seed.value), backend=str(c.backend.value),
                        clock=str(c.clock.value), latency_ms=float(c.latency_ms.value), noise=str(c.noise.value),
-                       base_url=str(c.base_url.value), model=str(c.model.value),
+                       endpoint=endpoint, model=model,
                        ablations=[name for name, box in c.ablations.items() if box.value])
 
 
 def launch_spec(*, task: str, seed: int, backend: str, clock: str, latency_ms: float = 0.0, noise: str = "",
-                base_url: str = "", model: str = "", ablations: list[str] | None = None) -> dict[str, Any]:
+                endpoint: str = "", model: str = "", ablations: list[str] | None = None) -> dict[str, Any]:
     """The launch form's values as a launch request; fields that do not apply to the chosen
-    backend are left out (the service validates the rest and reports errors)."""
+    backend are left out (the service validates the rest and reports errors). An openai launch
+    names a configured endpoint and model, never a URL."""
     spec: dict[str, Any] = {"name": backend}
     if backend == "oracle":
         if latency_ms > 0:
@@ -130,8 +140,8 @@ def launch_spec(*, task: str, seed: int, backend: str, clock: str, latency_ms: f
         if noise.strip():
             spec["oracle_noise"] = noise.strip()
     elif backend == "openai":
-        if base_url.strip():
-            spec["base_url"] = base_url.strip()
+        if endpoint.strip():
+            spec["endpoint"] = endpoint.strip()
         if model.strip():
             spec["model"] = model.strip()
     return {"task": task, "seed": seed, "backend": spec, "clock": clock, "ablations": list(ablations or [])}

@@ -57,7 +57,7 @@ class View:
         self._episode_labels: dict[str, str] = {}
         gui = client.gui
         self.status_html = gui.add_html("", order=0)
-        self.controls = build_controls(self, gui, dash.task_ids, dash.backend_names)
+        self.controls = build_controls(self, gui, dash.task_ids, dash.backend_names, dash.model_choices)
         self.boxes: dict[str, Any] = {}
         for key, title in (("plan", "Plan"), ("proposal", "Executor"), ("alerts", "Monitor alerts"),
                            ("verdicts", "Verifier and memory"), ("latency", "Models")):

@@ -42,6 +42,9 @@ class ServiceControl:
     def backends(self) -> list[str]:
         return [str(b["name"]) for b in catalog.backends()]
 
+    def endpoints(self) -> list[dict[str, Any]]:
+        return [e.public() for e in self.svc.settings.endpoints]
+
     def episodes(self, limit: int = 50) -> list[dict[str, Any]]:
         return [self.svc.episode_out(r).model_dump(mode="json") for r in self.svc.store.latest_episodes(limit)]
 

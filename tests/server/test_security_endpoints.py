@@ -149,3 +149,17 @@ def test_endpoints_from_a_toml_file(tmp_path: Path) -> None:
     with pytest.raises(ValueError, match="http"):
         ModelEndpoint(name="x", base_url="file:///etc/passwd", models=["m"])
 
+
+
+def test_the_dashboard_launch_names_endpoints_and_its_control_lists_no_urls(tmp_path: Path, recorder: Recorder) -> None:
+    import asyncio
+
+    from server.dashboard.control_adapter import ServiceControl
+    from web.control_protocol import ControlError
+
+    with make_client(tmp_path, endpoints=_endpoints(recorder)) as c:
+        control = ServiceControl(c.app.state.service, asyncio.new_event_loop())  # type: ignore[attr-defined]
+        assert control.endpoints() == [{"name": "local", "models": ["m1", "m2"]}, {"name": "keyless", "models": ["small"]}]
+        with pytest.raises(ControlError, match="never a URL"):
+            control.launch(TASK, 0, {"name": "openai", "base_url": recorder.url, "model": "m1"}, "paused", [])
+        assert control.launch(TASK, 0, {"name": "openai", "endpoint": "keyless", "model": "small"}, "paused", [])
