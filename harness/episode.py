@@ -15,7 +15,7 @@ from collections.abc import Callable
 from typing import NoReturn
 
 from harness.attempt import Attempt, AttemptEnd
-from harness.caller import RoleCaller
+from harness.caller import CallAbandoned, RoleCaller
 from harness.config import EpisodeConfig
 from harness.controller import Controller
 from harness.errors import VLMError
@@ -91,6 +91,8 @@ class Episode:
         self.operator = operator or OperatorChannel()
         self.operator.bind(robot.halt)
         self.operator.on_command(self._on_operator_command)
+        self._stopped = threading.Event()  # set by a stop or e-stop: model calls are abandoned at once
+        self.operator.on_command(lambda kind, _text: self._stopped.set() if kind in ("stop", "estop") else None)
         self.controller = controller or Controller(robot, self.config.envelope)
         self.caller = RoleCaller(backend, self.log, per_role)
         self.frame_sink = frame_sink
@@ -280,7 +282,10 @@ class Episode:
     def call(self, request: VLMRequest[T]) -> T:
         self.check_operator()
         try:
-            value = self.caller.call(request).value
+            value = self.caller.call(request, abandon=self._stopped).value
+        except CallAbandoned:
+            self.check_operator()  # the stop that abandoned the call ends the episode
+            raise
         except VLMError as err:
             raise EpisodeEnd("failed", "vlm_error", f"{request.role}: {err}") from None
         self.check_operator()

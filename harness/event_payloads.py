@@ -227,6 +227,7 @@ class VLMCallPayload(_Strict):
     completion_tokens: int | None = None
     attempts: int | None = None
     raw_text: str | None = None
+    discarded: bool = False  # the episode stopped waiting for it (an operator stop): its answer is not used
 
 
 class SceneDescriptionPayload(_Strict):
