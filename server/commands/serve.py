@@ -86,6 +86,11 @@ def cmd_serve(args: argparse.Namespace) -> int:
     auth = "tokens required" if settings.auth_enabled else "no tokens set, loopback only"
     print(f"motormind: API on http://{settings.host}:{settings.port} (docs at /docs), auth: {auth}, "
           f"store: {store_url}", file=sys.stderr)
+    if not settings.loopback and not settings.allowed_hosts:
+        print("motormind: answering only to loopback names and the bind address in the Host header; set "
+              "MOTORMIND_ALLOWED_HOSTS='[\"robot-host.example\"]' for the names clients use", file=sys.stderr)
+    names = ", ".join(e.name for e in settings.endpoints) or "none (openai jobs are refused; see --endpoints)"
+    print(f"motormind: model endpoints: {names}", file=sys.stderr)
     if importlib.util.find_spec("web.dashboard") is None:
         print("motormind: dashboard not available in this build (web.dashboard missing)", file=sys.stderr)
     elif settings.dashboard:
