@@ -152,7 +152,9 @@ class Attempt:
         ep.log.emit(ActionEndPayload(cycle=ep.cycles, index=index, action=description, status=outcome.status,
                                      moved_mm=outcome.moved_mm, rotated_deg=outcome.rotated_deg,
                                      gripper_width_mm=outcome.gripper_width_mm, holding=outcome.holding,
-                                     duration_s=outcome.duration_s, message=outcome.message))
+                                     duration_s=outcome.duration_s, message=outcome.message,
+                                     gripper_commanded_mm=outcome.gripper_commanded_mm,
+                                     gripper_stalled=outcome.gripper_stalled))
         measured = f"{description}: {outcome.summary()}"
         ep.motion_log.append(measured)
         if self.monitor:
