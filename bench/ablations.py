@@ -1,7 +1,10 @@
-"""Ablation table with the noisy oracle (ORACLE backend: privileged simulator state, not a VLM).
+"""Ablation table with the noisy oracle (ORACLE backend: simulator state, not a VLM).
 
 50 seeded episodes across the pick-and-place tasks (seed i runs task i mod N) per configuration,
-with injected errors `wrong_target=0.2,premature_done=0.1` by default. Prints success, mean wall
+with injected errors `wrong_target=0.2,premature_done=0.1` by default. The oracle runs in its
+default perception mode: its Locator boxes segmentation renders (a `wrong_target` error boxes a
+distractor for a whole attempt) and its Executor acts only on the harness's triangulated target
+estimate and the measured robot state; Planner, Verifier, Monitors and Memory use ground truth. Prints success, mean wall
 time and the paper's time score (60 * success% / mean wall s, pp/min), and the failure reasons.
 Run: `.venv/bin/python bench/ablations.py [--episodes 50] [--workers 2]`.
 """
@@ -38,7 +41,7 @@ def main(argv: list[str] | None = None) -> None:
                                   progress=progress)
     except ValueError as err:
         sys.exit(str(err))
-    print(f"ORACLE backend (privileged simulator state, not a VLM), noise {args.noise}, latency {args.latency_ms:g} ms, "
+    print(f"ORACLE backend (perception mode; simulator state, not a VLM), noise {args.noise}, latency {args.latency_ms:g} ms, "
           f"{args.episodes} episodes per configuration ({time.time() - t0:.0f} s, {args.workers} workers)")
     print(f"{'configuration':<15} {'success':>8} {'wall s':>8} {'time score':>11} {'cycles':>7} {'calls':>6}  failures")
     for name, agg in table.items():

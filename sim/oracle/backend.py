@@ -30,6 +30,7 @@ from harness.errors import VLMError
 from harness.roles.inputs import ExecutorInput, LocatorInput, MemoryInput, MonitorInput, VerifierInput
 from harness.vlm.jsonparse import JSONExtractionError, extract_json_object
 from harness.vlm.protocol import T, VLMRequest, VLMResult
+from sim.cameras import FIXED_CAMERAS
 from sim.catalog import get_entry
 from sim.oracle import perception, roles
 from sim.oracle.noise import NoiseSource, OracleNoise
@@ -39,6 +40,7 @@ from sim.tasks.predicates import Relation
 
 InputT = TypeVar("InputT", bound=BaseModel)
 OracleMode = Literal["perception", "privileged"]
+FIXED_VIEWS = tuple(FIXED_CAMERAS)
 ORACLE_MODES: tuple[str, ...] = get_args(OracleMode)
 ORACLE_MODEL = "oracle (privileged simulator state)"
 MAX_REASKS = 2
@@ -77,6 +79,7 @@ class OracleVLM:
         self._lock = threading.Lock()
         self._approach: str | None = None  # the object the current approach goes for (wrong_target noise)
         self._approach_for: str | None = None  # the target that approach was chosen for (perception mode)
+        self._located: dict[str, dict[str, list[float]]] = {}  # perception mode: last fixed-view boxes per target
         self.injected: dict[str, int] = {}
         self._handlers: dict[str, Callable[[VLMRequest[Any]], dict[str, Any]]] = {
             "planner": self._plan, "replanner": self._plan, "executor": self._execute, "verifier": self._verify,
@@ -148,8 +151,9 @@ class OracleVLM:
         if expects is False:
             segment = self._segment
             assert segment is not None
+            located = dict(self._located.get(g.receiver, {}))
             return perception.place(inputs, obj, get_entry(g.receiver), g.relation,
-                                    looks_over=lambda: perception.under_gripper(segment, g.receiver, g.target))
+                                    looks_over=lambda: perception.still_there(segment, g.receiver, located))
         return perception.pick(inputs, obj)
 
     def _approach_target(self, scene: OracleScene, g: Goal) -> str:
@@ -229,8 +233,12 @@ class OracleVLM:
             return name in scene.objects and scene.obj(name).entry.kind == "object"
 
         confused = self._confusion(target, scene) if is_object(target) else None
-        return perception.perceive_boxes(self._segment, target, list(inputs.cameras), self._rng, confused,
-                                         is_object, self._count)
+        answer = perception.perceive_boxes(self._segment, target, list(inputs.cameras), self._rng, confused,
+                                           is_object, self._count)
+        with self._lock:  # the fixed-view boxes the estimate comes from, to check it against later images
+            self._located[target] = {d["camera"]: d["box"] for d in answer["detections"]
+                                     if d["label"] == perception.words(target) and d["camera"] in FIXED_VIEWS}
+        return answer
 
     def _confusion(self, target: str, scene: OracleScene) -> str | None:
         """Perception mode's `wrong_target`: the distractor this attempt's Locator takes for the

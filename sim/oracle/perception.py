@@ -84,24 +84,24 @@ def perceive_boxes(segment: Segmenter, target: str, cameras: list[str], rng: Noi
     return {"detections": detections[:32]}
 
 
-def under_gripper(segment: Segmenter, receiver: str, held: str) -> bool:
-    """Whether the wrist image shows `receiver` below the gripper: its pixels span the image's
-    centre column, and its rows reach the centre or the rows of the `held` object, which hides
-    what is right below the fingers. A model looks at its wrist image before letting go; this is
-    that look, from the same render the Locator's boxes come from."""
-    labels, names = segment("wrist")
-    if receiver not in names:
-        return False
-    ys, xs = np.nonzero(labels == names.index(receiver))
-    if xs.size < MIN_PIXELS:
-        return False
-    h, w = labels.shape
-    if not xs.min() < w / 2 < xs.max():
-        return False
-    if ys.min() < h / 2 < ys.max():
+def _iou(a: list[float], b: list[float]) -> float:
+    w = max(0.0, min(a[2], b[2]) - max(a[0], b[0]))
+    h = max(0.0, min(a[3], b[3]) - max(a[1], b[1]))
+    inter = w * h
+    union = (a[2] - a[0]) * (a[3] - a[1]) + (b[2] - b[0]) * (b[3] - b[1]) - inter
+    return inter / union if union > 0 else 0.0
+
+
+def still_there(segment: Segmenter, name: str, located: dict[str, list[float]], min_iou: float = 0.6) -> bool:
+    """Whether `name` is still where it was located: in some fixed view whose box the estimate
+    came from, its box now overlaps that box (IoU >= `min_iou`: measured 1.0 for a receiver that
+    stayed, even under the arm, and 0.0-0.3 for one displaced by 120 mm or more). A
+    model checks the target line against the images it is shown before letting go; this is that
+    look, on the same renders the Locator's boxes come from. True when there is nothing to compare."""
+    if not located:
         return True
-    hy = np.nonzero(labels == names.index(held))[0] if held in names else np.array([], dtype=np.int64)
-    return bool(hy.size >= MIN_PIXELS and ys.min() <= hy.max() and hy.min() <= ys.max())
+    now = visible_boxes(segment, sorted(located))
+    return any(name in now[cam] and _iou(now[cam][name], box) >= min_iou for cam, box in located.items())
 
 
 # ---- Executor -------------------------------------------------------------------------------
@@ -191,17 +191,17 @@ def pick(inputs: ExecutorInput, obj: CatalogEntry) -> Proposal:
             "command": {"actions": actions}, "expect": "the object between the closed fingers"}
 
 
-MOVED_AWAY = "is not under the gripper in the wrist image"
+MOVED_AWAY = "is no longer where it was located in the camera views"
 MAX_WAITS = 2
 
 
 def place(inputs: ExecutorInput, obj: CatalogEntry, receiver: CatalogEntry, relation: str,
           looks_over: Callable[[], bool] = lambda: True) -> Proposal:
     """Carry the held object over the receiver's estimate, lower it to the receiver's floor
-    (catalog), release and retreat; done with the release. `looks_over()`: whether the wrist
-    image shows the receiver below the gripper, checked before letting go; when it does not
-    (the receiver moved since it was located), wait for a new estimate (a Monitor alert makes the
-    harness locate again), and after `MAX_WAITS` waits end the attempt so the next one locates it."""
+    (catalog), release and retreat; done with the release. `looks_over()`: whether the images
+    still show the receiver where it was located, checked before letting go; when they do not
+    (it moved since), wait for a new estimate (a Monitor alert makes the harness locate again),
+    and after `MAX_WAITS` waits end the attempt so that the next one locates it."""
     r, t = inputs.robot, inputs.target
     tx, ty, tz = r.tool_pos_mm
     label, rec = words(obj.name), words(receiver.name)

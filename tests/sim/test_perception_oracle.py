@@ -183,25 +183,34 @@ def test_holding_something_far_from_the_estimate_releases_it(oracle: OracleVLM) 
     assert lift["done"] is True and _moved(lift)[2] > 0
 
 
-def test_the_release_waits_when_the_wrist_image_does_not_show_the_receiver() -> None:
+def test_the_release_waits_when_the_receiver_is_no_longer_where_it_was_located() -> None:
     tool = (450.0, 160.0, 300.0)
     held = _robot(tool, width=44.0, closed=True, holding=True)
     here = _target("basket", (451.0, 161.0, 20.0), tool)
     segment = _segmenter()
-    over = OracleVLM(_no_scene, lambda: GOAL, segment)
-    release = _execute(over, PLACE, held, here)
-    assert release["done"] is True and any(a["type"] == "gripper" and a["state"] == "open"
-                                           for a in release["command"]["actions"])
+    shifted = {"front": (2, 16, 13, 28), "side": (2, 18, 16, 29)}  # the basket, 26 px and 20 px to the left
 
     def moved_away(camera: str) -> tuple[NDArray[np.int32], tuple[str, ...]]:
         labels, names = segment(camera)
-        return (np.full_like(labels, -3), names) if camera == "wrist" else (labels, names)
+        if camera in shifted:
+            labels = np.where(labels == names.index("basket"), -3, labels)
+            x0, y0, x1, y1 = shifted[camera]
+            labels[y0:y1, x0:x1] = names.index("basket")
+        return labels, names
 
-    away = OracleVLM(_no_scene, lambda: GOAL, moved_away)
-    wait = _execute(away, PLACE, held, here)
+    views = {"now": segment}
+    oracle = OracleVLM(_scene, lambda: GOAL, lambda cam: views["now"](cam))
+    _locate(oracle, "basket")  # the estimate's boxes
+    release = _execute(oracle, PLACE, held, here)
+    assert release["done"] is True and any(a["type"] == "gripper" and a["state"] == "open"
+                                           for a in release["command"]["actions"])
+    views["now"] = moved_away
+    wait = _execute(oracle, PLACE, held, here)
     assert wait["done"] is False and wait["command"]["actions"] == [{"type": "wait", "seconds": 1.0}]
     history = (f"cycle 5: {wait['assessment']} | ran: wait 1.0 s | measured: ...",) * 2
-    assert _execute(away, PLACE, held, here, history)["done"] is True  # then the attempt ends: located again
+    assert _execute(oracle, PLACE, held, here, history)["done"] is True  # then the attempt ends: located again
+    _locate(oracle, "basket")  # located again where it is now: the release goes ahead
+    assert any(a["type"] == "gripper" for a in _execute(oracle, PLACE, held, here)["command"]["actions"])
 
 
 def test_answers_spell_out_every_field_of_the_schema(oracle: OracleVLM) -> None:
