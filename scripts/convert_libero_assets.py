@@ -366,8 +366,7 @@ def convert(src: Source, source_dir: Path, out_dir: Path) -> dict[str, Any]:
     n_mesh = 0
     for b in bodies:
         visuals, collisions = [], []
-        for g in np.nonzero(model.geom_bodyid == b)[0]:
-            g = int(g)
+        for g in (int(x) for x in np.nonzero(model.geom_bodyid == b)[0]):
             gpos, gquat = model.geom_pos[g].copy(), model.geom_quat[g].copy()
             gtype = int(model.geom_type[g])
             is_visual = int(model.geom_group[g]) == 1
@@ -399,8 +398,7 @@ def convert(src: Source, source_dir: Path, out_dir: Path) -> dict[str, Any]:
                     continue
                 collisions.append({"type": "box", "pos": gpos, "quat": gquat, "size": model.geom_size[g].copy()})
         jnts = []
-        for j in np.nonzero(model.jnt_bodyid == b)[0]:
-            j = int(j)
+        for j in (int(x) for x in np.nonzero(model.jnt_bodyid == b)[0]):
             jnts.append({"name": model.joint(j).name, "type": mujoco.mjtJoint(int(model.jnt_type[j])).name[7:].lower(),
                          "axis": [float(x) for x in model.jnt_axis[j]], "pos": [float(x) for x in model.jnt_pos[j]],
                          "range": [float(x) for x in model.jnt_range[j]], "limited": bool(model.jnt_limited[j]),

@@ -1,0 +1,198 @@
+"""LIBERO's objects and fixtures, converted into `sim/assets/libero/` (see its PROVENANCE.md), added
+to a `mujoco.MjSpec`.
+
+Each converted model is a folder with `model.json` (bodies, geoms, materials, mass, size), OBJ
+visual meshes with UVs and PNG textures, written by `scripts/convert_libero_assets.py`. Model
+names (`black_bowl`) are separate from instance names (`black_bowl_2`), so one scene can hold
+two of a model: meshes, textures and materials are added to the spec once per model, bodies and
+geoms once per instance, named `<instance>`, `<instance>/v<k>` (visual), `<instance>/c<k>`
+(collision), `<instance>/free` (the free joint).
+
+Objects and receivers are free bodies with their mass spread over LIBERO's collision boxes by
+volume; fixtures (cabinet, stove) have a static base and keep LIBERO's joints on their parts.
+Collision geoms use condim 4 (what the fingers touch) and live in geom group 3, which cameras do
+not draw; visual geoms are group 1 and collide with nothing. Frames: z up, origin at the centre
+of the collision footprint, bottom at z = 0, so `pos` is where the footprint centre sits.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+from functools import cache
+from pathlib import Path
+from typing import Any
+
+import mujoco
+
+from sim.errors import SceneError, UnknownCatalogEntry
+
+ASSET_DIR = Path(__file__).resolve().parent / "assets" / "libero"
+TEXTURE_DIR = ASSET_DIR / "textures"
+VISUAL_GROUP = 1
+COLLISION_GROUP = 3
+FRICTION = (0.9, 0.01, 0.0005)  # as sim.scene's primitives
+SOLREF = (0.01, 1.0)
+SOLIMP = (0.95, 0.99, 0.001, 0.5, 2.0)
+CONDIM = 4
+FIXTURE_PART_DENSITY = 500.0  # kg/m^3 for a fixture's moving parts (wood)
+
+
+@dataclass(frozen=True)
+class AssetModel:
+    """One converted model: its metadata (model.json) and folder."""
+
+    name: str
+    kind: str  # object | receiver | fixture
+    mass_kg: float
+    size_mm: tuple[float, float, float]
+    stand_in: bool
+    description: str
+    folder: Path
+    meta: dict[str, Any]
+
+    @property
+    def graspable(self) -> bool:
+        return self.kind == "object"
+
+    @property
+    def min_side_mm(self) -> float:
+        return min(self.size_mm)
+
+
+@cache
+def model_names() -> tuple[str, ...]:
+    """Every converted model, sorted."""
+    if not ASSET_DIR.is_dir():
+        return ()
+    return tuple(sorted(p.parent.name for p in ASSET_DIR.glob("*/model.json")))
+
+
+@cache
+def get_model(name: str) -> AssetModel:
+    path = ASSET_DIR / name / "model.json"
+    if not path.is_file():
+        raise UnknownCatalogEntry(f"unknown LIBERO asset {name!r}; valid: {', '.join(model_names())}")
+    meta = json.loads(path.read_text())
+    return AssetModel(name=name, kind=meta["kind"], mass_kg=float(meta["mass_kg"]),
+                      size_mm=(float(meta["size_mm"][0]), float(meta["size_mm"][1]), float(meta["size_mm"][2])),
+                      stand_in=bool(meta["stand_in"]), description=meta["description"], folder=path.parent, meta=meta)
+
+
+def _yaw_quat(yaw_deg: float) -> list[float]:
+    h = math.radians(yaw_deg) / 2
+    return [math.cos(h), 0.0, 0.0, math.sin(h)]
+
+
+def _box_volume(size: Sequence[float]) -> float:
+    return 8.0 * size[0] * size[1] * size[2]
+
+
+def _ensure_assets(spec: mujoco.MjSpec, m: AssetModel) -> None:
+    """Meshes, textures and materials of model `m`, once per spec, named `libero/<model>/...`."""
+    prefix = f"libero/{m.name}/"
+    for body in m.meta["bodies"]:
+        for vis in body["visuals"]:
+            mat = vis["material"]
+            mat_name = prefix + mat["name"]
+            if spec.material(mat_name) is None:
+                textures = ["", ""]
+                if mat["texture"]:
+                    tex_name = prefix + mat["texture"]
+                    if spec.texture(tex_name) is None:
+                        ttype = mujoco.mjtTexture.mjTEXTURE_CUBE if mat.get("texture_type") == "cube" else mujoco.mjtTexture.mjTEXTURE_2D
+                        spec.add_texture(name=tex_name, type=ttype, file=str(m.folder / mat["texture"]))
+                    textures[int(mujoco.mjtTextureRole.mjTEXROLE_RGB)] = tex_name
+                spec.add_material(name=mat_name, rgba=list(mat["rgba"]), specular=float(mat["specular"]),
+                                  shininess=float(mat["shininess"]), reflectance=0.0, textures=textures,
+                                  texrepeat=list(mat.get("texrepeat", [1, 1])), texuniform=bool(mat.get("texuniform", False)))
+            if vis["type"] == "mesh" and spec.mesh(prefix + vis["mesh"]) is None:
+                spec.add_mesh(name=prefix + vis["mesh"], file=str(m.folder / vis["mesh"]))
+
+
+def _add_geoms(body: mujoco.MjsBody, instance: str, m: AssetModel, spec_body: dict[str, Any], counter: list[int],
+               mass_per_m3: float) -> None:
+    prefix = f"libero/{m.name}/"
+    for vis in spec_body["visuals"]:
+        kw: dict[str, Any] = {"name": f"{instance}/v{counter[0]}", "material": prefix + vis["material"]["name"],
+                              "contype": 0, "conaffinity": 0, "group": VISUAL_GROUP, "density": 0.0}
+        counter[0] += 1
+        if vis["type"] == "mesh":
+            body.add_geom(type=mujoco.mjtGeom.mjGEOM_MESH, meshname=prefix + vis["mesh"], **kw)
+        else:
+            gtype = {"box": mujoco.mjtGeom.mjGEOM_BOX, "cylinder": mujoco.mjtGeom.mjGEOM_CYLINDER,
+                     "sphere": mujoco.mjtGeom.mjGEOM_SPHERE, "capsule": mujoco.mjtGeom.mjGEOM_CAPSULE}[vis["type"]]
+            body.add_geom(type=gtype, size=list(vis["size"]), pos=list(vis["pos"]), quat=list(vis["quat"]), **kw)
+    for col in spec_body["collisions"]:
+        body.add_geom(name=f"{instance}/c{counter[1]}", type=mujoco.mjtGeom.mjGEOM_BOX, size=list(col["size"]),
+                      pos=list(col["pos"]), quat=list(col["quat"]), group=COLLISION_GROUP, contype=1, conaffinity=1,
+                      condim=CONDIM, friction=list(FRICTION), solref=list(SOLREF), solimp=list(SOLIMP),
+                      mass=mass_per_m3 * _box_volume(col["size"]), rgba=[0.8, 0.8, 0.8, 0.3])
+        counter[1] += 1
+
+
+def add_object(spec: mujoco.MjSpec, model: str, instance: str, pos: Sequence[float] = (0.0, 0.0, 0.0),
+               yaw_deg: float = 0.0, *, parent: mujoco.MjsBody | None = None) -> mujoco.MjsBody:
+    """Add an instance of converted model `model` to `spec` with its footprint centre at `pos`
+    (metres, in `parent`'s frame, the world by default) turned by `yaw_deg` about z. Objects and
+    receivers get a free joint `<instance>/free`; fixtures are static with their parts' joints
+    named `<instance>/<joint>`. Returns the instance's body. Raises SceneError for a name the
+    spec already holds, UnknownCatalogEntry for an unknown model."""
+    m = get_model(model)
+    if spec.body(instance) is not None:
+        raise SceneError(f"duplicate instance name {instance!r}")
+    _ensure_assets(spec, m)
+    bodies = m.meta["bodies"]
+    free = m.kind != "fixture"
+    if free:
+        vol = sum(_box_volume(c["size"]) for c in bodies[0]["collisions"])
+        root_density = m.mass_kg / vol
+    else:
+        root_density = 0.0
+    where = parent if parent is not None else spec.worldbody
+    root = where.add_body(name=instance, pos=list(pos), quat=_yaw_quat(yaw_deg))
+    if free:
+        root.add_freejoint(name=f"{instance}/free")
+    else:
+        root.add_geom(name=f"{instance}/anchor", type=mujoco.mjtGeom.mjGEOM_SPHERE, size=[0.001], contype=0,
+                      conaffinity=0, group=COLLISION_GROUP, mass=m.mass_kg)
+    counter = [0, 0]
+    made = [root]
+    _add_geoms(root, instance, m, bodies[0], counter, root_density)
+    for b in bodies[1:]:
+        child = made[b["parent"]].add_body(name=f"{instance}/{b['name']}", pos=list(b["pos"]), quat=list(b["quat"]))
+        for j in b["joints"]:
+            jtype = mujoco.mjtJoint.mjJNT_SLIDE if j["type"] == "slide" else mujoco.mjtJoint.mjJNT_HINGE
+            child.add_joint(name=f"{instance}/{j['name']}", type=jtype, axis=list(j["axis"]), pos=list(j["pos"]),
+                            range=list(j["range"]), limited=int(mujoco.mjtLimited.mjLIMITED_TRUE if j["limited"]
+                                                              else mujoco.mjtLimited.mjLIMITED_FALSE),
+                            damping=float(j["damping"]), armature=0.001)
+        _add_geoms(child, instance, m, b, counter, FIXTURE_PART_DENSITY)
+        made.append(child)
+    return root
+
+
+def texture_path(name: str) -> Path:
+    """A converted scene texture (table, floor, walls) by file name, e.g. `martin_novak_wood_table.png`."""
+    p = TEXTURE_DIR / name
+    if not p.is_file():
+        have = sorted(x.name for x in TEXTURE_DIR.glob("*.png")) if TEXTURE_DIR.is_dir() else []
+        raise UnknownCatalogEntry(f"unknown LIBERO texture {name!r}; valid: {', '.join(have)}")
+    return p
+
+
+def add_texture_material(spec: mujoco.MjSpec, texture: str, name: str | None = None,
+                         texrepeat: tuple[float, float] = (1.0, 1.0), specular: float = 0.1) -> str:
+    """A material showing a converted scene texture (2D, uniform repeat per metre); returns its name."""
+    mat_name = name or f"libero/textures/{texture}"
+    if spec.material(mat_name) is None:
+        tex_name = f"libero/textures/{texture}"
+        if spec.texture(tex_name) is None:
+            spec.add_texture(name=tex_name, type=mujoco.mjtTexture.mjTEXTURE_2D, file=str(texture_path(texture)))
+        textures = ["", ""]
+        textures[int(mujoco.mjtTextureRole.mjTEXROLE_RGB)] = tex_name
+        spec.add_material(name=mat_name, textures=textures, texrepeat=list(texrepeat), texuniform=True,
+                          specular=specular, reflectance=0.0)
+    return mat_name
