@@ -44,6 +44,9 @@ class Service:
             raise BadField(("body", "backend", "replay_from"),
                            f"no recording {body.backend.replay_from!r} in the data directory's recordings")
         spec = body.model_dump(mode="json")
+        # Only the budgets the request set: an unset wall_clock_s must leave the task's own budget
+        # (600 s for the online suites) in force, not the Budgets default.
+        spec["budgets"] = body.budgets.model_dump(mode="json", exclude_unset=True) if body.budgets else None
         digest = hashlib.sha256(json.dumps(spec, sort_keys=True).encode()).hexdigest()
         if idempotency_key is not None:
             existing = self.store.job_by_key(idempotency_key)
