@@ -19,7 +19,7 @@ from sim.scene import build_spec
 HOPE_SIX: tuple[tuple[str, str, float, float, float], ...] = (
     ("ketchup", "ketchup", 430.0, -150.0, 90.0),
     ("milk", "milk", 430.0, -50.0, 180.0),
-    ("alphabet_soup", "alphabet_soup", 430.0, 50.0, 180.0),
+    ("alphabet_soup", "alphabet_soup", 430.0, 50.0, 90.0),
     ("bbq_sauce", "bbq_sauce", 430.0, 140.0, 90.0),
     ("cream_cheese", "cream_cheese", 560.0, -90.0, 90.0),
     ("butter", "butter", 560.0, 60.0, 90.0),
