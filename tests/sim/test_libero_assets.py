@@ -5,6 +5,7 @@ packages render with their labels at 640x480."""
 from __future__ import annotations
 
 import json
+import threading
 import time
 from pathlib import Path
 
@@ -13,11 +14,16 @@ import numpy as np
 import pytest
 
 import sim  # noqa: F401  (sets MUJOCO_GL)
+from harness.robot import CancelToken, GripperStep, TranslateStep, WaitStep
+from sim.armsim import ArmSim
 from sim.cameras import CameraRig
+from sim.catalog import CatalogEntry
 from sim.errors import SceneError, UnknownCatalogEntry
 from sim.gripper import MAX_GAP_M
 from sim.libero_assets import ASSET_DIR, COLLISION_GROUP, VISUAL_GROUP, add_object, get_model, model_names
 from sim.libero_table import CLOSE_CAMERA, HOPE_SIX, build_libero_spec
+from sim.motion import MotionExecutor, SpeedLimits
+from sim.scene import Scene, SceneItem
 from sim.xarm6 import set_model_options
 
 HOPE = ("alphabet_soup", "bbq_sauce", "butter", "chocolate_pudding", "cookies", "cream_cheese", "ketchup", "milk",
@@ -196,3 +202,54 @@ def test_model_json_matches_its_files() -> None:
                     assert (ASSET_DIR / name / vis["mesh"]).is_file()
                 if vis["material"]["texture"]:
                     assert (ASSET_DIR / name / vis["material"]["texture"]).is_file()
+
+
+# ---- physical grasps with the xArm gripper (friction only), through the arm's own motion executor
+
+GRASP_CASES = ("ketchup", "milk", "alphabet_soup", "cream_cheese", "butter", "bbq_sauce", "salad_dressing", "wine_bottle")
+
+
+def _arm_on_libero_table(model_name: str, x_mm: float = 450.0, y_mm: float = 0.0) -> tuple[ArmSim, MotionExecutor]:
+    model = build_libero_spec([(model_name, "obj", x_mm, y_mm, 0.0)]).compile()
+    bid = model.body("obj").id
+    jnt = model.joint("obj/free").id
+    m = get_model(model_name)
+    entry = CatalogEntry(model_name, "object", (), (1.0, 1.0, 1.0, 1.0), m.mass_kg, tuple(s / 2 for s in m.size_mm))  # type: ignore[arg-type]
+    item = SceneItem("obj", entry, bid, tuple(int(g) for g in np.nonzero(model.geom_bodyid == bid)[0]),
+                     int(model.jnt_qposadr[jnt]), int(model.jnt_dofadr[jnt]), -1)
+    scene = Scene(model=model, placements=(), items={"obj": item}, table_geom=model.geom("table").id)
+    arm = ArmSim(scene)
+    return arm, MotionExecutor(arm, SpeedLimits(), threading.Event())
+
+
+@pytest.mark.parametrize("name", GRASP_CASES)
+def test_the_xarm_gripper_picks_and_holds_it(name: str) -> None:
+    """Tool down, fingers across the object's y side, close, lift 100 mm, hold 1 s: the object
+    comes up with the gripper, held by both pads, without slipping."""
+    arm, ex = _arm_on_libero_table(name)
+    try:
+        height = get_model(name).size_mm[2]
+        obj = arm.model.body("obj").id
+        p0 = arm.data.xpos[obj].copy() * 1000.0
+        tcp = arm.tcp()[0] * 1000.0
+        # Pads span 5 mm below the TCP to 31 mm above; the housing starts 87 mm above it.
+        grasp_z = max(7.0, min(0.5 * height, height - 45.0), height - 75.0)
+
+        def go(dx: float = 0.0, dy: float = 0.0, dz: float = 0.0) -> None:
+            out = ex.execute(TranslateStep((dx, dy, dz), 100.0), CancelToken())
+            assert out.status == "completed", out
+
+        assert ex.execute(GripperStep(86.0), CancelToken()).status == "completed"
+        go(p0[0] - tcp[0], p0[1] - tcp[1], 0.0)
+        go(dz=grasp_z - arm.tcp()[0][2] * 1000.0)
+        out = ex.execute(GripperStep(0.0), CancelToken())
+        assert out.status == "completed" and out.holding, out
+        assert 5.0 < out.gripper_width_mm < get_model(name).size_mm[1] + 3.0, out  # stopped on it, not closed
+        go(dz=100.0)
+        z_lift = arm.data.xpos[obj][2] * 1000.0
+        assert z_lift - p0[2] > 80.0, f"{name} rose only {z_lift - p0[2]:.0f} mm"
+        assert arm.held_by_contact() == "obj"
+        assert ex.execute(WaitStep(1.0), CancelToken()).holding
+        assert abs(arm.data.xpos[obj][2] * 1000.0 - z_lift) < 3.0, "slipped while held"
+    finally:
+        arm.rig.close()
