@@ -78,7 +78,6 @@ class OracleVLM:
         self._watch = roles.SceneWatch()
         self._lock = threading.Lock()
         self._approach: str | None = None  # the object the current approach goes for (wrong_target noise)
-        self._approach_for: str | None = None  # the target that approach was chosen for (perception mode)
         self._located: dict[str, dict[str, list[float]]] = {}  # perception mode: last fixed-view boxes per target
         self.injected: dict[str, int] = {}
         self._handlers: dict[str, Callable[[VLMRequest[Any]], dict[str, Any]]] = {
@@ -241,17 +240,15 @@ class OracleVLM:
         return answer
 
     def _confusion(self, target: str, scene: OracleScene) -> str | None:
-        """Perception mode's `wrong_target`: the distractor this attempt's Locator takes for the
-        target (chosen once per attempt, None when it sees the right one)."""
-        with self._lock:
-            if self._approach is None or self._approach_for != target:
-                self._approach_for = target
-                distractors = sorted(n for n, o in scene.objects.items() if o.entry.kind == "object" and n != target)
-                wrong = bool(distractors) and self._rng.happens(self.noise.wrong_target)
-                self._approach = self._rng.choice(distractors) if wrong else target
-                if wrong:
-                    self.injected["wrong_target"] = self.injected.get("wrong_target", 0) + 1
-            return None if self._approach == target else self._approach
+        """Perception mode's `wrong_target`: the distractor this Locator answer takes for the
+        target in every view (None when it sees the right one). Drawn for each Locator call: an
+        attempt asks once at its start (and again only after a Monitor alert), and its verdict may
+        be measured without a Verifier call, so no attempt boundary of the oracle's own is needed."""
+        distractors = sorted(n for n, o in scene.objects.items() if o.entry.kind == "object" and n != target)
+        if not distractors or not self._rng.happens(self.noise.wrong_target):
+            return None
+        self._count("wrong_target")
+        return self._rng.choice(distractors)
 
 
 def _complete(schema: type[BaseModel], answer: dict[str, Any]) -> dict[str, Any]:

@@ -7,8 +7,9 @@ re-asks, as a real client would); `ineffective_motion`: move distances undershoo
 
 Perception mode only (the Locator answers from segmentation renders): `locator_wrong_box`: in one
 camera the box labelled as the target is drawn on a distractor; `locator_miss`: the target is not
-reported in one camera. In perception mode `wrong_target` is the Locator's mistake too: for a
-whole attempt every view's target box is drawn on one distractor, so the estimate lands on it.
+reported in one camera. In perception mode `wrong_target` is the Locator's mistake too: in one
+Locator answer every view's target box is drawn on the same distractor, so the estimate lands
+on it.
 The Verifier (ground truth in both modes): `verifier_false_success`: a failed step is judged a
 success; `verifier_false_failure`: a step that succeeded is judged a failure.
 """

@@ -139,6 +139,16 @@ def test_locator_noise_puts_the_label_on_a_distractor_or_drops_the_box() -> None
     assert [d["box"] for d in _locate(confused, "basket") if d["label"] == "basket"][0] == [28.0, 16.0, 39.0, 28.0]
 
 
+def test_a_wrong_target_draw_lasts_one_locator_answer() -> None:
+    """Each Locator answer draws the confusion afresh: an attempt whose verdict is measured (no
+    Verifier call) must not leave the next attempt's Locator confused too."""
+    oracle = OracleVLM(_scene, lambda: GOAL, _segmenter(), noise=OracleNoise(wrong_target=0.5), seed=3)
+    fronts = [next(d["box"] for d in _locate(oracle) if d["camera"] == "front" and d["label"] == "butter")
+              for _ in range(20)]
+    confused = sum(box == [20.0, 4.0, 26.0, 14.0] for box in fronts)
+    assert 0 < confused < 20 and oracle.injected["wrong_target"] == confused
+
+
 # ---- Executor -------------------------------------------------------------------------------
 def test_the_executor_moves_by_the_offset_it_is_told_never_by_a_pose(oracle: OracleVLM) -> None:
     tool = (300.0, 0.0, 250.0)
