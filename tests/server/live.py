@@ -12,6 +12,7 @@ from typing import Any
 
 import httpx
 import uvicorn
+from fastapi.testclient import TestClient
 
 from server.app import create_app
 from server.settings import Settings
@@ -84,6 +85,17 @@ def live_server(data_dir: Path, **overrides: Any) -> Iterator[Live]:
         live.http.close()
         server.should_exit = True
         thread.join(30)
+
+
+@contextmanager
+def in_process(data_dir: Path, **overrides: Any) -> Iterator[TestClient]:
+    """The app in this process through FastAPI's TestClient (lifespan included, no socket): for
+    validation and auth tests. Use `live_server` for what needs a real socket (WebSocket
+    streaming, proxies, worker processes talking back)."""
+    settings = Settings(**{"host": "127.0.0.1", "port": 8000, "data_dir": data_dir, "dashboard": False,
+                           "max_concurrency": 0, **overrides})
+    with TestClient(create_app(settings), base_url="http://127.0.0.1:8000") as client:
+        yield client
 
 
 SLOW_ORACLE = {"name": "oracle", "oracle_latency_ms": 250}
