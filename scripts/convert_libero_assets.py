@@ -390,7 +390,7 @@ def convert(src: Source, source_dir: Path, out_dir: Path) -> dict[str, Any]:
                                 "_verts": v2, "_uv": u2, "_faces": f2})
                 mesh_notes.append(f"{model.mesh(mid).name}: {len(v)} vertices / {len(f)} triangles -> {len(v2)} / {len(f2)}")
             elif is_visual:
-                visuals.append({"type": mujoco.mjtGeom(gtype).name[7:].lower(), "pos": gpos, "quat": gquat,
+                visuals.append({"type": mujoco.mjtGeom(gtype).name.removeprefix("mjGEOM_").lower(), "pos": gpos, "quat": gquat,
                                 "size": model.geom_size[g].copy(),
                                 "material": _material(model, g, src, tex_files)})
             elif int(model.geom_group[g]) == 0 and gtype == int(mujoco.mjtGeom.mjGEOM_BOX):
@@ -399,7 +399,7 @@ def convert(src: Source, source_dir: Path, out_dir: Path) -> dict[str, Any]:
                 collisions.append({"type": "box", "pos": gpos, "quat": gquat, "size": model.geom_size[g].copy()})
         jnts = []
         for j in (int(x) for x in np.nonzero(model.jnt_bodyid == b)[0]):
-            jnts.append({"name": model.joint(j).name, "type": mujoco.mjtJoint(int(model.jnt_type[j])).name[7:].lower(),
+            jnts.append({"name": model.joint(j).name, "type": mujoco.mjtJoint(int(model.jnt_type[j])).name.removeprefix("mjJNT_").lower(),
                          "axis": [float(x) for x in model.jnt_axis[j]], "pos": [float(x) for x in model.jnt_pos[j]],
                          "range": [float(x) for x in model.jnt_range[j]], "limited": bool(model.jnt_limited[j]),
                          "damping": float(model.dof_damping[model.jnt_dofadr[j]])})

@@ -38,6 +38,7 @@ SOLREF = (0.01, 1.0)
 SOLIMP = (0.95, 0.99, 0.001, 0.5, 2.0)
 CONDIM = 4
 FIXTURE_PART_DENSITY = 500.0  # kg/m^3 for a fixture's moving parts (wood)
+_JOINT_TYPES = {"slide": mujoco.mjtJoint.mjJNT_SLIDE, "hinge": mujoco.mjtJoint.mjJNT_HINGE}
 
 
 @dataclass(frozen=True)
@@ -164,9 +165,14 @@ def add_object(spec: mujoco.MjSpec, model: str, instance: str, pos: Sequence[flo
     for b in bodies[1:]:
         child = made[b["parent"]].add_body(name=f"{instance}/{b['name']}", pos=list(b["pos"]), quat=list(b["quat"]))
         for j in b["joints"]:
-            jtype = mujoco.mjtJoint.mjJNT_SLIDE if j["type"] == "slide" else mujoco.mjtJoint.mjJNT_HINGE
+            jtype = _JOINT_TYPES.get(j["type"])
+            if jtype is None:
+                raise SceneError(f"{m.name}: joint {j['name']!r} has type {j['type']!r}; valid: {', '.join(_JOINT_TYPES)}")
+            rng = [float(v) for v in j["range"]]  # radians for a hinge in model.json; the spec may read degrees
+            if jtype == mujoco.mjtJoint.mjJNT_HINGE and spec.compiler.degree:
+                rng = [math.degrees(v) for v in rng]
             child.add_joint(name=f"{instance}/{j['name']}", type=jtype, axis=list(j["axis"]), pos=list(j["pos"]),
-                            range=list(j["range"]), limited=int(mujoco.mjtLimited.mjLIMITED_TRUE if j["limited"]
+                            range=rng, limited=int(mujoco.mjtLimited.mjLIMITED_TRUE if j["limited"]
                                                               else mujoco.mjtLimited.mjLIMITED_FALSE),
                             damping=float(j["damping"]), armature=0.001)
         _add_geoms(child, instance, m, b, counter, FIXTURE_PART_DENSITY)

@@ -253,3 +253,32 @@ def test_the_xarm_gripper_picks_and_holds_it(name: str) -> None:
         assert abs(arm.data.xpos[obj][2] * 1000.0 - z_lift) < 3.0, "slipped while held"
     finally:
         arm.rig.close()
+
+
+def test_fixtures_keep_liberos_joints() -> None:
+    """The cabinet's three drawers slide along y within LIBERO's range and a pull opens one; the
+    stove's knob turns on a hinge. The fixtures' bases stay put."""
+    spec = _plane_spec()
+    add_object(spec, "wooden_cabinet", "cab", (0.0, 0.0, 0.0))
+    add_object(spec, "flat_stove", "stove", (0.6, 0.0, 0.0))
+    model = spec.compile()
+    data = mujoco.MjData(model)
+    drawers = [model.joint(f"cab/{n}_level") for n in ("top", "middle", "bottom")]
+    for j in drawers:
+        assert int(model.jnt_type[j.id]) == int(mujoco.mjtJoint.mjJNT_SLIDE)
+        assert np.allclose(model.jnt_range[j.id], (-0.16, 0.01))
+    knob = model.joint("stove/button")
+    assert int(model.jnt_type[knob.id]) == int(mujoco.mjtJoint.mjJNT_HINGE)
+    assert np.allclose(model.jnt_range[knob.id], (-0.005, 2.1))  # radians, whatever unit the spec reads
+    top = drawers[0]
+    data.qfrc_applied[model.jnt_dofadr[top.id]] = -20.0  # pull the top drawer out
+    data.qfrc_applied[model.jnt_dofadr[knob.id]] = 1.0  # turn the knob (damping 1 N m s: ~1 rad/s)
+    for _ in range(500):
+        mujoco.mj_step(model, data)
+    assert [int(w.number) for w in data.warning] == [0] * len(data.warning)
+    q_top = data.qpos[model.jnt_qposadr[top.id]]
+    assert -0.165 < q_top < -0.10, q_top
+    for j in drawers[1:]:
+        assert abs(data.qpos[model.jnt_qposadr[j.id]]) < 0.01
+    assert 0.5 < data.qpos[model.jnt_qposadr[knob.id]] <= 2.1 + 0.01
+    assert np.allclose(data.xpos[model.body("cab").id], (0.0, 0.0, 0.0))
