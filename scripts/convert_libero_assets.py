@@ -363,6 +363,7 @@ def convert(src: Source, source_dir: Path, out_dir: Path) -> dict[str, Any]:
     R = _quat_mat(tilt)
     out_bodies: list[dict[str, Any]] = []
     mesh_notes: list[str] = []
+    mesh_scales: dict[str, list[float]] = {}
     n_mesh = 0
     for b in bodies:
         visuals, collisions = [], []
@@ -389,6 +390,7 @@ def convert(src: Source, source_dir: Path, out_dir: Path) -> dict[str, Any]:
                 visuals.append({"type": "mesh", "mesh": file, "material": _material(model, g, src, tex_files),
                                 "_verts": v2, "_uv": u2, "_faces": f2})
                 mesh_notes.append(f"{model.mesh(mid).name}: {len(v)} vertices / {len(f)} triangles -> {len(v2)} / {len(f2)}")
+                mesh_scales[model.mesh(mid).name] = [float(x) for x in model.mesh_scale[mid]]
             elif is_visual:
                 visuals.append({"type": mujoco.mjtGeom(gtype).name.removeprefix("mjGEOM_").lower(), "pos": gpos, "quat": gquat,
                                 "size": model.geom_size[g].copy(),
@@ -457,7 +459,7 @@ def convert(src: Source, source_dir: Path, out_dir: Path) -> dict[str, Any]:
         "name": src.name, "kind": src.kind, "description": src.description, "mass_kg": src.mass_kg, "mass_note": src.mass_note,
         "grasp": src.grasp if src.kind == "object" else None,
         "libero_source": src.xml, "libero_mass_kg": round(_libero_mass(model, root), 4),
-        "tilt_x_deg": src.tilt_x_deg, "size_mm": [round(float(s) * 1000, 1) for s in size],
+        "tilt_x_deg": src.tilt_x_deg, "scale": 1.0, "libero_mesh_scale": mesh_scales, "size_mm": [round(float(s) * 1000, 1) for s in size],
         "libero_collision_extents_mm": [round(float(s) * 1000, 1) for s in (lib_hi - lib_lo)],
         "stand_in": bool(src.stand_in) or bool(missing_mesh), "stand_in_notes": stand_in_notes,
         "plain_materials": plain, "missing_upstream": {"textures": missing_tex, "meshes": missing_mesh},
@@ -558,6 +560,10 @@ def _provenance(metas: list[dict[str, Any]], textures: list[str], out_dir: Path)
         "- Frame: rotated about x by `tilt_x_deg` where LIBERO stands its y-up scans upright (the x part of LIBERO's placement "
         "rotation; LIBERO's extra yaw is left to the scene), then shifted so that the collision footprint's centre is the "
         "origin and its bottom is z = 0.",
+        "- Scale: LIBERO's mesh `scale` (0.005-1.0, listed per mesh as `libero_mesh_scale` in model.json) is baked in: the OBJ "
+        "files are in metres and load at scale 1.",
+        "- Fixtures (cabinet, stove): LIBERO's body tree and joints are kept as they are (the drawers' slide joints, the knob's "
+        "hinge, their ranges and damping); the base is static.",
         "- Mass: LIBERO gives density 100 kg/m^3 (10-70 g for a package); we set plausible real masses (0.05-0.5 kg for what "
         "the gripper lifts), spread over the collision boxes by volume.",
         "",
