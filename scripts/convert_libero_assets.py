@@ -75,7 +75,7 @@ SOURCES: tuple[Source, ...] = (
     Source("salad_dressing", f"{HOPE}/salad_dressing/salad_dressing.xml", "object", 0.30, "a ~250 ml dressing bottle", "a salad dressing bottle", 90),
     Source("tomato_sauce", f"{HOPE}/tomato_sauce/tomato_sauce.xml", "object", 0.28, "an 8 oz can", "a tomato sauce can", 90),
     Source("ramekin", f"{SCAN}/glazed_rim_porcelain_ramekin/glazed_rim_porcelain_ramekin.xml", "object", 0.15,
-           "a small porcelain ramekin", "a glazed porcelain ramekin", faces=SCANNED_FACES),
+           "a small porcelain ramekin", "a glazed porcelain ramekin", faces=SCANNED_FACES, grasp="rim"),
     Source("plate", f"{SCAN}/plate/plate.xml", "receiver", 0.35, "a ceramic plate", "a white plate", faces=SCANNED_FACES,
            plain={"model": (0.93, 0.93, 0.91, 1.0)}),
     Source("red_bowl", f"{SCAN}/red_bowl/red_bowl.xml", "receiver", 0.25, "a ceramic bowl", "a red bowl", faces=SCANNED_FACES,
