@@ -11,7 +11,8 @@ import msgspec
 import pytest
 import viser
 from viser._messages import ViewerCameraMessage
-from websockets.sync.client import ClientConnection, connect
+from websockets.sync.client import connect
+from websockets.sync.connection import Connection
 
 from web.dashboard import SECRET_HEADER, Dashboard, start_dashboard
 from web.operator_panel import NO_EPISODES
@@ -74,7 +75,7 @@ def dash() -> Iterator[Dashboard]:
 
 
 @contextmanager
-def _client(dash: Dashboard) -> Iterator[ClientConnection]:
+def _client(dash: Dashboard) -> Iterator[Connection]:
     """A viser client through the proxy's door: viser counts it connected after its first camera message."""
     with connect(f"ws://127.0.0.1:{dash.port}/", subprotocols=[PROTOCOL],  # type: ignore[list-item]
                  additional_headers={SECRET_HEADER: dash.secret}, max_size=None, open_timeout=10) as ws:
