@@ -14,6 +14,9 @@ def register(sub: Any) -> None:
     tasks.add_argument("--json", action="store_true", help="print a JSON list of task objects")
     tasks.add_argument("--suite", help="only tasks of this suite")
     tasks.set_defaults(handler=cmd_tasks)
+    from server.commands import tasks_bddl
+
+    tasks_bddl.register(tasks.add_subparsers(dest="tasks_command", metavar="{import-bddl}"))
 
 
 def cmd_tasks(args: argparse.Namespace) -> int:
