@@ -42,8 +42,12 @@ def add_run_arguments(p: argparse.ArgumentParser) -> None:
     b.add_argument("--image-max-side", type=int, default=512, help="openai: longest image side sent, px")
     b.add_argument("--oracle-noise", default="", metavar="SPEC",
                    help="oracle: injected errors, e.g. wrong_target=0.2,premature_done=0.1,malformed=0.05,"
-                        "ineffective_motion=0.1")
+                        "ineffective_motion=0.1,locator_wrong_box=0.1,locator_miss=0.1,verifier_false_success=0.05,"
+                        "verifier_false_failure=0.05")
     b.add_argument("--oracle-latency-ms", type=float, default=0.0, help="oracle: mean latency per call (jittered)")
+    b.add_argument("--oracle-mode", choices=("perception", "privileged"), default="perception",
+                   help="oracle: 'perception' (Locator boxes from renders, Executor on the triangulated estimate) "
+                        "or 'privileged' (Executor reads true poses)")
     b.add_argument("--replay-from", metavar="FILE", help="replay: the recorded exchanges (JSON lines)")
     b.add_argument("--record", metavar="FILE", help="record every model exchange to FILE for --backend replay")
     h = p.add_argument_group("harness")
@@ -79,6 +83,7 @@ def cmd_run(args: argparse.Namespace) -> int:
         spec = BackendSpec(name=args.backend, base_url=args.base_url, model=args.model,
                            role_models=_role_models(args.role_model), image_max_side=args.image_max_side,
                            oracle_noise=args.oracle_noise, oracle_latency_ms=args.oracle_latency_ms,
+                           oracle_mode=args.oracle_mode,
                            replay_from=args.replay_from, record_to=args.record)
         budgets = {} if args.wall_budget is None else {"wall_clock_s": args.wall_budget}
         config = EpisodeConfig.model_validate({"ablations": frozenset(args.ablate), "budgets": budgets,
