@@ -289,3 +289,13 @@ def test_a_locator_that_boxes_a_distractor_makes_the_episode_fail_as_it_would_fa
 def test_without_noise_the_same_episode_succeeds(env: TaskEnv) -> None:
     summary = env.run_episode(EpisodeConfig(), backend=env.oracle())
     assert summary["success"] is True and summary["oracle"] is True
+
+
+@pytest.mark.parametrize("mode", ["perception", "privileged"])
+def test_the_cli_runs_either_mode_and_labels_it(mode: str, capsys: pytest.CaptureFixture[str]) -> None:
+    from server.cli import main
+
+    assert main(["run", "put_butter_in_basket", "--seed", "0", "--oracle-mode", mode, "--json", "--quiet"]) == 0
+    summary = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
+    assert summary["success"] is True and summary["oracle"] is True
+    assert f"ORACLE ({mode} mode" in summary["backend_label"] and "not a VLM" in summary["backend_label"]
