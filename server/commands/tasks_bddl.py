@@ -59,6 +59,8 @@ def summary(d: dict[str, Any]) -> str:
         hx, hy = r["half_sizes_mm"][0]
         yaw = "" if r["object_yaw_deg"] is None else f", yaw {r['object_yaw_deg'][0]:g}..{r['object_yaw_deg'][1]:g} deg"
         who = f"  <- {placed[r['name']]}" if r["name"] in placed else ("" if r["used"] else "  (unused)")
+        if r["reach_margin_mm"] < 0:
+            who += f" OUT OF REACH by {-r['reach_margin_mm']:g} mm"
         lines.append(f"    {r['name']:<40} centre ({cx:.0f}, {cy:.0f}) +-({hx:.0f}, {hy:.0f}){yaw}{who}")
     if d["fixture_regions"]:
         lines.append("  fixture regions: " + ", ".join(f"{f['name']} ({f['role']})" for f in d["fixture_regions"]))

@@ -8,6 +8,6 @@ Everything the reader cannot parse or map raises `BddlError`.
 
 from sim.bddl.errors import BddlError
 from sim.bddl.model import BddlProblem
-from sim.bddl.parser import load_bddl, parse_bddl
+from sim.bddl.parser import load_bddl, parse_bddl, parse_goal, with_goal
 
-__all__ = ["BddlError", "BddlProblem", "load_bddl", "parse_bddl"]
+__all__ = ["BddlError", "BddlProblem", "load_bddl", "parse_bddl", "parse_goal", "with_goal"]

@@ -140,7 +140,8 @@ class WorkspaceRegion:
     Each rectangle becomes an oriented box: `centers_mm[i]`, `half_sizes_mm[i]`, turned by
     `frame_yaw_deg` (the transform's yaw). `object_yaw_deg` is LIBERO's yaw range for what is
     placed there plus the transform's yaw (None when LIBERO gives none). `used`: named by
-    `:init` or `:goal`; only used regions are reach-checked."""
+    `:init` or `:goal`; only used regions are refused when out of reach. `reach_margin_mm`:
+    how far the worst corner lies inside the limits (negative: outside, by that much)."""
 
     name: str
     libero_ranges: tuple[Rect, ...]
@@ -150,6 +151,7 @@ class WorkspaceRegion:
     frame_yaw_deg: float
     object_yaw_deg: tuple[float, float] | None
     used: bool
+    reach_margin_mm: float
 
 
 @dataclass(frozen=True)
@@ -273,7 +275,7 @@ class MappedTask:
                           "note": self.transform.note},
             "fixtures": [_inst(i) for i in self.fixtures],
             "objects": [_inst(i) for i in self.objects],
-            "regions": [{"name": r.name, "used": r.used,
+            "regions": [{"name": r.name, "used": r.used, "reach_margin_mm": round(r.reach_margin_mm, 1),
                          "centers_mm": [[round(c, 1) for c in p] for p in r.centers_mm],
                          "half_sizes_mm": [[round(c, 1) for c in p] for p in r.half_sizes_mm],
                          "frame_yaw_deg": r.frame_yaw_deg,
@@ -364,25 +366,22 @@ class _Mapper:
         halves = tuple((500.0 * (rect.x1 - rect.x0), 500.0 * (rect.y1 - rect.y0)) for rect in r.ranges)
         corners = tuple(tuple(t.point(x, y) for x, y in rect.corners) for rect in r.ranges)
         yaw = None if r.yaw_rotation is None else tuple(math.degrees(v) + t.yaw_deg for v in r.yaw_rotation)
+        margin, (wx, wy) = min((self.corner_margin(x, y), (x, y)) for rect in corners for x, y in rect)
+        if used and margin < 0:
+            env = self.envelope
+            raise self.fail(r.line, f"region {r.full_name!r} falls outside what the xArm6 reaches with the "
+                                    f"tool pointing down: corner ({wx:.0f}, {wy:.0f}) mm, {math.hypot(wx, wy):.0f} mm "
+                                    f"from the base, after {t.describe()}; valid: x {env.x_mm[0]:g}..{env.x_mm[1]:g} mm, "
+                                    f"y {env.y_mm[0]:g}..{env.y_mm[1]:g} mm (the safety envelope), "
+                                    f"{REACH_MIN_MM:g}..{REACH_MAX_MM:g} mm from the base")
         return WorkspaceRegion(r.full_name, r.ranges, centers, halves, corners, t.yaw_deg,
-                               None if yaw is None else (yaw[0], yaw[1]), used)
+                               None if yaw is None else (yaw[0], yaw[1]), used, margin)
 
-    def reach_margin(self, region: WorkspaceRegion, line: int) -> float:
-        env = self.envelope
-        margin = math.inf
-        for rect in region.corners_mm:
-            for x, y in rect:
-                r = math.hypot(x, y)
-                m = min(x - env.x_mm[0], env.x_mm[1] - x, y - env.y_mm[0], env.y_mm[1] - y,
-                        r - REACH_MIN_MM, REACH_MAX_MM - r)
-                if m < 0:
-                    raise self.fail(line, f"region {region.name!r} falls outside what the xArm6 reaches with the "
-                                          f"tool pointing down: corner ({x:.0f}, {y:.0f}) mm, {r:.0f} mm from the "
-                                          f"base, after {self.transform.describe()}; valid: x {env.x_mm[0]:g}..{env.x_mm[1]:g} mm, "
-                                          f"y {env.y_mm[0]:g}..{env.y_mm[1]:g} mm (the safety envelope), "
-                                          f"{REACH_MIN_MM:g}..{REACH_MAX_MM:g} mm from the base")
-                margin = min(margin, m)
-        return margin
+    def corner_margin(self, x: float, y: float) -> float:
+        """How far (mm) a point lies inside the safety box and the reach annulus (< 0: outside)."""
+        env, r = self.envelope, math.hypot(x, y)
+        return min(x - env.x_mm[0], env.x_mm[1] - x, y - env.y_mm[0], env.y_mm[1] - y,
+                   r - REACH_MIN_MM, REACH_MAX_MM - r)
 
     def target(self, arg: str, atom: Atom) -> tuple[str, Literal["workspace_region", "fixture_region", "instance"]]:
         if arg in self.instances and arg != self.workspace:
@@ -408,14 +407,8 @@ class _Mapper:
             if r.target != self.workspace:
                 fixture_regions[r.full_name] = self.fixture_region(r)
         used = {a for atom in (*p.init, *p.goal_atoms) for a in atom.args}
-        regions: list[WorkspaceRegion] = []
-        margin = math.inf
-        for r in p.regions:
-            if r.target == self.workspace:
-                wr = self.workspace_region(r, r.full_name in used)
-                if wr.used:
-                    margin = min(margin, self.reach_margin(wr, r.line))
-                regions.append(wr)
+        regions = [self.workspace_region(r, r.full_name in used) for r in p.regions if r.target == self.workspace]
+        margin = min((r.reach_margin_mm for r in regions if r.used), default=math.inf)
         placements: list[InitPlacement] = []
         states: list[InitState] = []
         for atom in p.init:

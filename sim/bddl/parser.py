@@ -7,6 +7,7 @@ fails later with a KeyError; this one names the file, the line, the form and the
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 from pathlib import Path
 
 from sim.bddl.errors import BddlError
@@ -287,3 +288,27 @@ class _Reader:
             if name not in names:
                 raise self.err(sections[":obj_of_interest"], f"(:obj_of_interest ...) names {name!r}, which is "
                                                             f"no declared instance or region")
+
+
+def parse_goal(text: str, source: str = "<goal>") -> Formula:
+    """One goal formula on its own, e.g. LIBERO-PRO's new goals: `(And (Open wooden_cabinet_1_top_region))`."""
+    return _Reader(source).formula(parse_sexpr(text, source))
+
+
+def with_goal(problem: BddlProblem, goal: str | Formula, obj_of_interest: tuple[str, ...] | None = None,
+              source: str | None = None) -> BddlProblem:
+    """The same scene with another goal (LIBERO-PRO's `task` condition); the goal's names are
+    checked against the problem's instances and regions, as a file's are."""
+    src = source or f"{problem.source} (new goal)"
+    formula = parse_goal(goal, src) if isinstance(goal, str) else goal
+    names = {i.name for i in problem.instances} | {r.full_name for r in problem.regions}
+    interest = problem.obj_of_interest if obj_of_interest is None else tuple(obj_of_interest)
+    for atom in atoms_of(formula):
+        for arg in atom.args:
+            if arg not in names:
+                raise BddlError(f"{src}: {atom.render()} names {arg!r}, which is no declared instance or region "
+                                f"of {problem.source}; valid: {', '.join(sorted(names))}")
+    for name in interest:
+        if name not in names:
+            raise BddlError(f"{src}: obj_of_interest names {name!r}, which is no declared instance or region")
+    return replace(problem, goal=formula, obj_of_interest=interest)

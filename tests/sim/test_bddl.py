@@ -14,7 +14,7 @@ from pathlib import Path
 import pytest
 
 from server.cli import main
-from sim.bddl import BddlError, load_bddl, parse_bddl
+from sim.bddl import BddlError, load_bddl, parse_bddl, with_goal
 from sim.bddl.mapping import (
     MODEL_NAMES,
     REACH_MAX_MM,
@@ -31,6 +31,7 @@ from sim.libero_assets import model_names
 ROOT = Path(__file__).resolve().parents[2]
 BDDL_DIR = ROOT / "sim" / "tasks" / "bddl"
 REFERENCE_DIR = ROOT.parent / "shared" / "reference" / "libero-bddl"
+OOD_TASK = ROOT.parent / "shared" / "reference" / "libero-pro" / "perturbations" / "ood_task.yaml"
 FILES = sorted(BDDL_DIR.glob("*/*.bddl"))
 GOAL_DIR = BDDL_DIR / "libero_goal"
 STOVE = GOAL_DIR / "turn_on_the_stove.bddl"
@@ -167,6 +168,46 @@ def test_predicates_match_case_insensitively_as_in_libero() -> None:
     problem = load_bddl(STOVE)
     assert "(Turnon flat_stove_1)" in STOVE.read_text()
     assert problem.goal == And((Atom("TurnOn", ("flat_stove_1",), problem.goal_atoms[0].line),))
+
+
+def test_unused_regions_out_of_reach_are_marked_not_refused() -> None:
+    """libero_spatial's `table_front` is named by none of its ten files and lies 43 mm beyond
+    the reach: mapped, marked, not refused; naming it in a goal refuses the layout."""
+    path = BDDL_DIR / "libero_spatial" / "pick_up_the_black_bowl_on_the_ramekin_and_place_it_on_the_plate.bddl"
+    problem = load_bddl(path)
+    front = next(r for r in map_problem(problem).regions if r.name == "main_table_table_front")
+    assert not front.used and front.reach_margin_mm == pytest.approx(-42.8, abs=0.5)
+    with pytest.raises(BddlError, match="'main_table_table_front' falls outside"):
+        map_problem(with_goal(problem, "(And (On akita_black_bowl_1 main_table_table_front))"))
+
+
+@pytest.mark.skipif(not OOD_TASK.is_file(), reason="shared/reference/libero-pro is not present")
+def test_libero_pro_new_goals_map_on_their_scenes() -> None:
+    """LIBERO-PRO's `task` condition: new goals in the same scenes. Each parses and maps on its
+    base file, except two entries whose parentheses do not balance (`(On a b))`), which are
+    refused with the named error."""
+    yaml = pytest.importorskip("yaml")
+    data = yaml.safe_load(OOD_TASK.read_text())
+    mapped, refused = 0, []
+    for suite, tasks in data.items():
+        for name, variants in tasks.items():
+            base = load_bddl(BDDL_DIR / suite / f"{name}.bddl")
+            for instruction, spec in variants.items():
+                try:
+                    task = map_problem(with_goal(base, spec["goal"], tuple(spec.get("obj_of_interest") or ())))
+                except BddlError as err:
+                    refused.append((spec["goal"], str(err)))
+                    continue
+                assert goal_specs(task.goal), instruction
+                mapped += 1
+    assert mapped == 32
+    assert [g for g, _ in refused] == ["(On akita_black_bowl_2 plate_1))"] * 2
+    assert all("unbalanced parentheses" in e for _, e in refused)
+
+
+def test_a_new_goal_naming_an_unknown_thing_is_refused() -> None:
+    with pytest.raises(BddlError, match="'ketchup_1', which is no declared instance or region"):
+        with_goal(load_bddl(STOVE), "(And (On ketchup_1 plate_1))")
 
 
 # ---- constructed inputs -------------------------------------------------------------------
