@@ -36,6 +36,7 @@ OPTIONAL_SECTIONS = (":requirements", ":scene_properties")
 REQUIRED_SECTIONS = (":language", ":fixtures", ":objects", ":init", ":goal")
 REGION_KEYS = (":target", ":ranges", ":yaw_rotation", ":rgba")
 CONNECTIVES = ("And", "Or", "Not")
+MAX_FORMULA_DEPTH = 32
 _PREDICATES: dict[str, Predicate] = {p.lower(): p for p in PREDICATE_ARITY}
 
 
@@ -230,19 +231,21 @@ class _Reader:
         lo, hi = (_number(v, self.source, f"{where} yaw") for v in pair.items)
         return (lo, hi)
 
-    def formula(self, node: SExpr) -> Formula:
+    def formula(self, node: SExpr, depth: int = 0) -> Formula:
+        if depth > MAX_FORMULA_DEPTH:
+            raise self.err(node, f"the goal nests deeper than {MAX_FORMULA_DEPTH} levels")
         if not isinstance(node, SList) or node.head is None:
             raise self.err(node, f"expected a formula like (And (On a b)), found {node.render(60)}")
         head = node.head.lower()
         if head == "and" or head == "or":
             if len(node.items) < 2:
                 raise self.err(node, f"({node.head}) needs at least one formula")
-            items = tuple(self.formula(i) for i in node.items[1:])
+            items = tuple(self.formula(i, depth + 1) for i in node.items[1:])
             return And(items) if head == "and" else Or(items)
         if head == "not":
             if len(node.items) != 2:
                 raise self.err(node, "(Not ...) takes exactly one formula")
-            return Not(self.formula(node.items[1]))
+            return Not(self.formula(node.items[1], depth + 1))
         return self.atom(node)
 
     def atom(self, node: SExpr) -> Atom:

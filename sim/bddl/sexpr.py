@@ -15,7 +15,7 @@ class Symbol:
     text: str
     line: int
 
-    def render(self, limit: int = 80) -> str:
+    def render(self, limit: int = 80, depth: int = 0) -> str:
         return _clip(self.text, limit)
 
 
@@ -24,8 +24,10 @@ class SList:
     items: tuple[SExpr, ...]
     line: int
 
-    def render(self, limit: int = 80) -> str:
-        return _clip("(" + " ".join(item.render(limit) for item in self.items) + ")", limit)
+    def render(self, limit: int = 80, depth: int = 0) -> str:
+        if depth > 8:
+            return "(...)"
+        return _clip("(" + " ".join(item.render(limit, depth + 1) for item in self.items) + ")", limit)
 
     @property
     def head(self) -> str | None:

@@ -229,6 +229,14 @@ def test_or_and_not_goals() -> None:
     assert describe_goal(task.goal) == "(akita_black_bowl_1 on plate_1 or not (wooden_cabinet_1_middle_region is open))"
 
 
+def test_deep_nesting_is_an_error_not_a_crash() -> None:
+    deep = "(Not " * 2000 + "(Turnon flat_stove_1)" + ")" * 2000
+    with pytest.raises(BddlError, match="nests deeper than 32"):
+        parse_bddl(variant("(Turnon flat_stove_1)", deep), "deep.bddl")
+    with pytest.raises(BddlError, match="unknown section"):
+        parse_bddl(variant("(:init", "(:nest " + "(" * 2000 + ")" * 2000 + ")\n  (:init"), "deep.bddl")
+
+
 def test_comments_are_ignored() -> None:
     text = "; a LIBERO task\n" + variant("(:domain robosuite)", "(:domain robosuite) ; the domain")
     assert parse_bddl(text, "c.bddl").language == "Turn on the stove"
