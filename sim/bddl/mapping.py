@@ -386,6 +386,10 @@ class _Mapper:
     def target(self, arg: str, atom: Atom) -> tuple[str, Literal["workspace_region", "fixture_region", "instance"]]:
         if arg in self.instances and arg != self.workspace:
             return arg, "instance"
+        if arg == self.workspace:
+            ws_regions = [r.full_name for r in self.p.regions if r.target == self.workspace]
+            raise self.fail(atom.line, f"{atom.render()}: things go on a region of {self.workspace!r}, not on "
+                                       f"{self.workspace!r} itself; its regions: {', '.join(ws_regions) or 'none'}")
         region = self.p.region(arg)
         if region is None:
             raise self.fail(atom.line, f"{atom.render()}: {arg!r} is neither an object, a fixture nor a region")

@@ -284,6 +284,8 @@ def test_parse_errors_are_named(text: str, words: list[str]) -> None:
     (variant("LIBERO_Tabletop_Manipulation", "LIBERO_Kitchen_Tabletop_Manipulation"),
      ["LIBERO_Kitchen_Tabletop_Manipulation", "valid: LIBERO_Tabletop_Manipulation, LIBERO_Floor_Manipulation"]),
     (variant("    (On plate_1 main_table_plate_region)\n", ""), ["'plate_1' needs exactly one placement"]),
+    (variant("(On plate_1 main_table_plate_region)", "(On plate_1 main_table)"),
+     ["not on 'main_table' itself", "main_table_plate_region"]),
 ])
 def test_mapping_errors_are_named(text: str, words: list[str]) -> None:
     with pytest.raises(BddlError) as exc:
