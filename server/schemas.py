@@ -177,7 +177,8 @@ class BackendOut(BaseModel):
 
     name: str
     description: str
-    is_oracle: bool
+    is_oracle: bool | None = Field(description="true: privileged simulator backend (results are not VLM results); "
+                                   "null: as the recording it replays")
     endpoints: list[EndpointOut] = Field(default=[], description="openai: the server's configured endpoints; a job "
                                          "names one and one of its models (URLs and keys stay server-side)")
 

@@ -39,7 +39,9 @@ class BackendConfigError(HarnessError, ValueError):
 class BackendInfo:
     name: str
     description: str
-    is_oracle: bool = False
+    is_oracle: bool | None = False
+    """True for privileged backends, False for models; None when it depends on what is built (a
+    replay is an oracle exactly when the recording it plays came from one)."""
     check: Check | None = field(default=None, compare=False, repr=False)
 
 
@@ -47,7 +49,7 @@ _lock = threading.Lock()
 _backends: dict[str, tuple[BackendInfo, Factory]] = {}
 
 
-def register(name: str, factory: Factory, description: str, is_oracle: bool = False, *, replace: bool = False,
+def register(name: str, factory: Factory, description: str, is_oracle: bool | None = False, *, replace: bool = False,
              check: Check | None = None) -> None:
     """Register `factory(**settings) -> VLM` under `name`.
 
@@ -119,7 +121,7 @@ def create(name: str, **settings: Any) -> VLM:
         if isinstance(exc, HarnessError):
             raise
         raise BackendConfigError(f"bad settings for VLM backend {name!r}: {exc}") from exc
-    if bool(getattr(backend, "is_oracle", False)) != backend_info.is_oracle:
+    if backend_info.is_oracle is not None and bool(getattr(backend, "is_oracle", False)) != backend_info.is_oracle:
         raise BackendConfigError(
             f"backend {name!r} was registered with is_oracle={backend_info.is_oracle} "
             f"but its factory built one with is_oracle={getattr(backend, 'is_oracle', None)}"
@@ -150,4 +152,5 @@ register(
     _make_openai,
     "OpenAI-compatible chat-completions server over HTTP (OpenAI, vLLM, SGLang, Ollama, llama.cpp)",
 )
-register("replay", _make_replay, "plays back exchanges recorded by RecordingVLM (path= or records=)")
+register("replay", _make_replay, "plays back exchanges recorded by RecordingVLM (path= or records=); "
+         "an oracle exactly when the recording came from one", is_oracle=None)
