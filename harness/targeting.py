@@ -1,7 +1,8 @@
 """Grounding within one attempt: when to ask the Locator, and what the Executor is told each cycle.
 
-The Locator is asked on the first cycle of an attempt, whenever the Monitor has raised a new
-alert since the last estimate (a scene change, a dropped or wrong object), and, on a scene that
+The Locator is asked on the first cycle of an attempt, again on every cycle while the target is
+not located, whenever the Monitor has raised a new alert since the last estimate (a scene
+change, a dropped or wrong object), and, on a scene that
 moves (`relocate_every` > 0), every few cycles. Between estimates the target's position is
 kept, but its offset from the tool is recomputed every cycle from the tool pose measured for
 that cycle, so the Executor is never told to descend 320 mm when it is already at the object.
@@ -59,6 +60,8 @@ class TargetTracker:
             return False
         if not self._asked or alerts > self._alerts_seen:
             return True
+        if self.estimate is None:
+            return True  # not located last cycle: look again (the tool may have moved out of the way)
         return self.relocate_every > 0 and cycle - self.located_cycle >= self.relocate_every
 
     def update(self, cycle: int, alerts: int, reading: LocatorReading, obs: Observation) -> TargetEstimate | None:

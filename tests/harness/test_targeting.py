@@ -168,3 +168,20 @@ def test_a_new_monitor_alert_triggers_relocation() -> None:
     Episode(robot, vlm, "reach the mug", EpisodeConfig(schedule="sync"), sim_clock=robot.sim_time).run()
     cycles = [inp.target.cycle_located for inp in _inputs(vlm)]  # type: ignore[union-attr]
     assert cycles == [1, 1, 3, 3]
+
+
+def test_an_unlocated_target_is_looked_for_again_next_cycle() -> None:
+    answers = iter([{"detections": [{"camera": "front", "label": "mug", "box": list(box_of(FRONT, MUG))}]},
+                    _detections({"mug": MUG})])
+
+    def executor(request: VLMRequest[Any]) -> dict[str, Any]:
+        done = isinstance(request.inputs, ExecutorInput) and len(request.inputs.history) >= 2
+        return {"assessment": "looking", "done": done, "command": {"actions": [
+            {"type": "move", "direction": "up", "distance_mm": 5}]}}
+
+    robot = FakeRobot(cameras=[FRONT, SIDE])
+    vlm = _script(executor, lambda r: next(answers, _detections({"mug": MUG})))
+    Episode(robot, vlm, "reach the mug", sim_clock=robot.sim_time).run()
+    targets = [inp.target for inp in _inputs(vlm)]
+    assert [t.located for t in targets if t is not None] == [False, True, True]
+    assert vlm.count("locator") == 2, "one view only (not located), then both views; then no more calls"
