@@ -227,3 +227,40 @@ def test_a_refused_command_goes_back_to_the_executor_and_nothing_of_it_runs() ->
     assert first.inputs.last_error == "" and "limit per move" in second.inputs.last_error
     assert "limit per move" in text_of(second), "the model reads why its command was refused"
     assert robot.steps == [TranslateStep(delta_mm=(0.0, 20.0, 0.0), speed_mm_s=100.0)]
+
+
+class _Overshooting(FakeRobot):
+    """An arm whose first translation overshoots by half (a slipping joint, a bad calibration)."""
+
+    def execute(self, step: RobotStep, cancel: CancelToken) -> Any:
+        outcome = super().execute(step, cancel)
+        if isinstance(step, TranslateStep) and len(self.steps) == 1:
+            extra = tuple(0.5 * d for d in step.delta_mm)
+            super().execute(TranslateStep(extra, step.speed_mm_s), cancel)  # type: ignore[arg-type]
+        return outcome
+
+
+def test_a_mid_batch_safety_stop_when_the_measured_pose_makes_the_next_move_unsafe() -> None:
+    """Planned from the start pose, both moves stay inside the box; after the first overshoots,
+    the second would leave it, so the Controller stops before it and nothing of it runs."""
+    robot = _Overshooting(tool_pos_mm=(400.0, 0.0, 300.0))
+    envelope = SafetyEnvelope(y_mm=(-450.0, 450.0))
+    out = Controller(robot, envelope).execute(_cmd(_move("left", 200), _move("left", 200)), CancelToken())
+    assert out.status == "safety_stop", out
+    assert [e.description for e in out.executed] == ["move left 200 mm"] and out.dropped == ["move left 200 mm"]
+    assert "outside the workspace" in out.message
+    assert robot.state().tool_pos_mm[1] == pytest.approx(300.0)  # 200 commanded + 100 overshoot, then nothing
+
+
+def test_home_runs_through_the_controller_to_the_declared_pose() -> None:
+    robot = FakeRobot(tool_pos_mm=(400.0, 0.0, 300.0))
+    controller = Controller(robot, home_tool_pos_mm=(400.0, 0.0, 300.0), home_tool_rpy_deg=(180.0, 0.0, 0.0))
+    controller.execute(_cmd(_move("left", 120), _move("down", 80), {"type": "rotate", "direction": "yaw_left",
+                                                                   "angle_deg": 20}), CancelToken())
+    out = controller.execute(_cmd({"type": "home"}), CancelToken())
+    assert out.status == "completed" and out.executed[0].description == "home"
+    state = robot.state()
+    assert state.tool_pos_mm == pytest.approx((400.0, 0.0, 300.0))
+    assert state.tool_rpy_deg[2] == pytest.approx(0.0, abs=1e-6)
+    moved = out.executed[0].outcome.moved_mm
+    assert moved == pytest.approx((0.0, -120.0, 80.0))
