@@ -45,7 +45,10 @@ def timed(owner: Any, attr: str, bucket: str, main_thread_only: bool = False) ->
         try:
             return original(*args, **kwargs)
         finally:
-            beside = main_thread_only and threading.current_thread() is not threading.main_thread()
+            here = threading.current_thread()
+            # The main loop's model calls run on a "vlm-<role>" thread it waits on (so a stop can
+            # abandon them): they are the main loop's time; the monitor's and memory's are not.
+            beside = main_thread_only and here is not threading.main_thread() and not here.name.startswith("vlm-")
             (BESIDE if beside else TOTALS)[bucket] += time.perf_counter() - t0
 
     setattr(owner, attr, wrapper)
