@@ -13,7 +13,7 @@ from starlette.concurrency import run_in_threadpool
 
 from server.bus import EventBus
 from server.dashboard import start_for as start_dashboard
-from server.errors import Conflict, NotFound
+from server.errors import Conflict, NotFound, UnreadableEvent
 from server.http import errors as http_errors
 from server.http import redact
 from server.http.guard import RequestGuard
@@ -73,6 +73,10 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     @app.exception_handler(Conflict)
     async def _conflict(_: Request, err: Conflict) -> JSONResponse:
         return JSONResponse({"detail": str(err)}, status_code=409)
+
+    @app.exception_handler(UnreadableEvent)
+    async def _unreadable(_: Request, err: UnreadableEvent) -> JSONResponse:
+        return JSONResponse({"detail": str(err)}, status_code=500)
 
     @app.exception_handler(BadField)
     async def _bad_field(_: Request, err: BadField) -> JSONResponse:

@@ -17,3 +17,12 @@ class NotFound(ServerError):
 
 class Conflict(ServerError):
     """The request is well formed but the resource is in the wrong state for it."""
+
+
+class UnreadableEvent(ServerError):
+    """A stored event does not validate against this version's event models (a schema change
+    without an upgrade in `harness/event_legacy.py`, or a row edited by hand). `seq` is its number."""
+
+    def __init__(self, message: str, seq: int) -> None:
+        super().__init__(message)
+        self.seq = seq

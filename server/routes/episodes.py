@@ -47,11 +47,10 @@ def get_episode(svc: Svc, _: Annotated[Role, Depends(viewer)], episode_id: Episo
 def episode_events(svc: Svc, _: Annotated[Role, Depends(viewer)], episode_id: EpisodeId, since: Seq = 0,
                    limit: Annotated[int, Query(ge=1, le=5000)] = 1000) -> EventsPage:
     """Stored events with `seq >= since`, in order; continue with `since=next_since`."""
-    svc.episode_row(episode_id)
-    rows = svc.store.events(episode_id, since, limit + 1)
-    more = len(rows) > limit
-    rows = rows[:limit]
-    return EventsPage(episode_id=episode_id, events=rows, more=more, next_since=rows[-1].seq + 1 if rows else since)
+    row = svc.episode_row(episode_id)
+    rows = svc.store.events(episode_id, since, limit)  # only the page: a later unreadable row is not read
+    next_since = rows[-1].seq + 1 if rows else since
+    return EventsPage(episode_id=episode_id, events=rows, more=row.last_seq >= next_since, next_since=next_since)
 
 
 @router.get("/{episode_id}/frames/{seq}", response_class=Response, responses={

@@ -19,6 +19,7 @@ from starlette.concurrency import run_in_threadpool
 from server import wire
 from server.auth import websocket_role
 from server.bus import Subscriber
+from server.errors import UnreadableEvent
 from server.schemas import ID_PATTERN, MAX_SEED
 from server.service import Service
 
@@ -67,6 +68,8 @@ class _Stream:
         if self.sub.closed_reason is not None:
             reason = f"{self.sub.closed_reason}; reconnect with since={self.next_seq}"
             await self._close(1013, reason)
+        elif sender in done and isinstance(sender.exception(), UnreadableEvent):
+            await self._close(1011, f"stored event {self.next_seq} cannot be read by this server version")
         elif sender in done and sender.exception() is None:
             await self._close(1000, "episode ended")
 
@@ -83,7 +86,15 @@ class _Stream:
 
     async def _replay(self) -> None:
         while True:
-            rows = await run_in_threadpool(self.svc.store.events, self.episode_id, self.next_seq, REPLAY_PAGE)
+            try:
+                rows = await run_in_threadpool(self.svc.store.events, self.episode_id, self.next_seq, REPLAY_PAGE)
+            except UnreadableEvent as err:  # send what precedes the unreadable row, then end with the error
+                if err.seq > self.next_seq:
+                    for r in await run_in_threadpool(self.svc.store.events, self.episode_id, self.next_seq,
+                                                     err.seq - self.next_seq):
+                        await self.ws.send_text(json.dumps({"type": "event", "event": r.record()}))
+                        self.next_seq = r.seq + 1
+                raise
             for r in rows:
                 await self.ws.send_text(json.dumps({"type": "event", "event": r.record()}))
                 self.next_seq = r.seq + 1

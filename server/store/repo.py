@@ -13,6 +13,7 @@ from sqlalchemy.orm import Session, sessionmaker
 
 from harness.events import Event, parse_event
 from harness.status import TERMINAL_STATUSES
+from server.errors import UnreadableEvent
 from server.store.models import EpisodeRow, EventRow, FrameRow, JobRow
 
 TERMINAL_EPISODE = TERMINAL_STATUSES
@@ -255,9 +256,19 @@ class Store:
         with self.session() as s:
             q = (select(EventRow).where(EventRow.episode_id == episode_id, EventRow.seq >= since)
                  .order_by(EventRow.seq).limit(limit))
-            return [parse_event({"schema_version": r.schema_version, "episode_id": r.episode_id, "seq": r.seq,
-                                 "t_wall": r.t_wall, "t_sim": r.t_sim, "kind": r.kind, "payload": r.payload})
-                    for r in s.scalars(q)]
+            out: list[Event] = []
+            for r in s.scalars(q):
+                try:
+                    out.append(parse_event({"schema_version": r.schema_version, "episode_id": r.episode_id,
+                                            "seq": r.seq, "t_wall": r.t_wall, "t_sim": r.t_sim, "kind": r.kind,
+                                            "payload": r.payload}))
+                except ValueError as err:  # EventSchemaError and pydantic's ValidationError
+                    first = str(err).strip().splitlines()
+                    raise UnreadableEvent(
+                        f"stored event {r.seq} ({r.kind}, schema version {r.schema_version}) of episode {episode_id} "
+                        f"cannot be read by this version: {first[0] if first else type(err).__name__}; events before "
+                        f"it are readable with limit={r.seq - since}", r.seq) from None
+            return out
 
     def add_frame(self, episode_id: str, seq: int, camera: str, t_sim: float, jpeg: bytes) -> None:
         with self.session() as s, s.begin():
