@@ -213,21 +213,33 @@ def test_observe_latest_keeps_the_motion_baseline_of_observe() -> None:
 
 
 def test_observe_latest_does_not_wait_for_the_running_step() -> None:
+    """The stepping thread is held mid-step (a control hook at 0.9 s of a 3 s wait) until the
+    reader has its observation: observe_latest must answer while the step is still running."""
     with SimRobot(SCENE, publish_hz=5.0) as r:
         r.observe()
         r.latest_observation()  # a reader is about
+        reached, answered = threading.Event(), threading.Event()
+        held: list[bool] = []
+
+        def hold(sim: ArmSim) -> None:
+            if float(sim.data.time) >= 0.9 and not reached.is_set():
+                reached.set()
+                held.append(answered.wait(10))
+
         got: list[tuple[float, float]] = []
 
         def reader() -> None:
-            while r.sim_time() < 0.9:
-                time.sleep(0.001)
+            assert reached.wait(30)
             obs = r.observe_latest(0.5)
             got.append((obs.t_sim, r.sim_time()))
+            answered.set()
 
+        r.add_control_hook(hold)
         th = threading.Thread(target=reader)
         th.start()
         out = r.execute(WaitStep(3.0), CancelToken())
-        th.join()
+        th.join(30)
+        assert held == [True], "observe_latest waited for the running step to end"
         t_obs, t_now = got[0]
         assert out.status == "completed" and t_now < out.duration_s  # answered while the step ran
         assert 0.0 <= t_now - t_obs <= 0.5
