@@ -8,7 +8,6 @@ from __future__ import annotations
 
 import threading
 import time
-from collections.abc import Callable
 
 import pytest
 
@@ -19,17 +18,10 @@ from sim.env import TaskEnv
 from sim.oracle.noise import OracleNoise
 from sim.robot import SimRobot
 from sim.tasks import get_task
+from tests.waiting import wait_until
 
 SCENE = [("butter", "butter", 420, 150, 0)]
 
-
-def _wait_until(pred: Callable[[], bool], timeout: float = 10.0) -> bool:
-    deadline = time.monotonic() + timeout
-    while not pred():
-        if time.monotonic() > deadline:
-            return False
-        time.sleep(0.01)
-    return True
 
 
 class StallOnce:
@@ -73,7 +65,7 @@ def test_a_catch_up_burst_is_bounded_so_callers_are_served() -> None:
         assert stall.stalled_at_sim is not None
         assert served_at - stall.stalled_at_sim <= MAX_BURST_STEPS * CONTROL_DT + 1e-6
         assert round(1.0 / CONTROL_DT) > MAX_BURST_STEPS
-        assert _wait_until(lambda: abs(r.clock_stats().lag_s) < 0.15, timeout=5)  # type: ignore[union-attr]
+        assert wait_until(lambda: abs(r.clock_stats().lag_s) < 0.15, timeout=5)  # type: ignore[union-attr]
 
 
 def test_clock_arithmetic() -> None:

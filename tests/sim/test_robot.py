@@ -3,8 +3,7 @@
 from __future__ import annotations
 
 import threading
-import time
-from collections.abc import Callable, Iterator
+from collections.abc import Iterator
 
 import numpy as np
 import pytest
@@ -13,6 +12,7 @@ from harness.robot import CancelToken, GripperStep, HomeStep, Robot, RotateStep,
 from sim.armsim import CONTROL_DT, ArmSim
 from sim.errors import SimClosed, UnknownObject
 from sim.robot import SimRobot
+from tests.waiting import wait_until
 
 SCENE = [("butter", "butter", 420, 150, 0), ("plate", "plate", 450, -180, 0)]
 
@@ -54,14 +54,6 @@ def test_depth_and_segmentation() -> None:
         labels, names = r.segmentation("front")
         assert labels.shape == (240, 320) and (labels == names.index("butter")).sum() > 30
 
-
-def _wait_until(pred: Callable[[], bool], timeout: float = 10.0) -> bool:
-    deadline = time.monotonic() + timeout
-    while not pred():
-        if time.monotonic() > deadline:
-            return False
-        time.sleep(0.005)
-    return True
 
 
 def test_cancel_from_another_thread_paused(robot: SimRobot) -> None:
@@ -106,7 +98,7 @@ def test_cancel_realtime_stops_within_a_control_period() -> None:
         assert out.status == "cancelled" and abs(out.moved_mm[2]) < 60.0
         assert t0 + out.duration_s - marks[0] <= 0.101
         z = r.state().tool_pos_mm[2]
-        assert _wait_until(lambda: r.sim_time() > t0 + out.duration_s + 0.2), "the world keeps running while idle"
+        assert wait_until(lambda: r.sim_time() > t0 + out.duration_s + 0.2), "the world keeps running while idle"
         assert abs(r.state().tool_pos_mm[2] - z) < 3.0
 
 

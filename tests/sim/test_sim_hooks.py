@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import threading
 import time
-from collections.abc import Callable, Iterator
+from collections.abc import Iterator
 
 import numpy as np
 import pytest
@@ -15,6 +15,7 @@ from sim.errors import SceneError
 from sim.robot import SimRobot
 from sim.scene import Placement, build_scene
 from sim.world import set_object_pose
+from tests.waiting import wait_until
 
 SCENE = [("butter", "butter", 420, 150, 0), ("plate", "plate", 450, -180, 0)]
 
@@ -53,15 +54,15 @@ def test_hooks_run_on_idle_ticks_in_realtime() -> None:
 
         t0 = time.monotonic()
         r.add_control_hook(hook)
-        assert _wait_until(lambda: len(ticks) >= 6), "no idle ticks in realtime"
+        assert wait_until(lambda: len(ticks) >= 6), "no idle ticks in realtime"
         wall = time.monotonic() - t0
         assert np.allclose(np.diff(ticks[:6]), CONTROL_DT)
         assert wall >= 4 * CONTROL_DT, "realtime must not run ahead of the wall clock"
         r.remove_control_hook(hook)
         removed_at = r.sim_time()
-        assert _wait_until(lambda: r.sim_time() >= removed_at + 2 * CONTROL_DT)  # a tick in flight is done
+        assert wait_until(lambda: r.sim_time() >= removed_at + 2 * CONTROL_DT)  # a tick in flight is done
         n = len(ticks)
-        assert _wait_until(lambda: r.sim_time() >= removed_at + 6 * CONTROL_DT)
+        assert wait_until(lambda: r.sim_time() >= removed_at + 6 * CONTROL_DT)
         assert len(ticks) == n, "a removed hook runs no more"
 
 
@@ -155,14 +156,6 @@ def _read_while(r: SimRobot, step: WaitStep) -> None:
         r.remove_control_hook(reader)
 
 
-def _wait_until(pred: Callable[[], bool], timeout: float = 10.0) -> bool:
-    deadline = time.monotonic() + timeout
-    while not pred():
-        if time.monotonic() > deadline:
-            return False
-        time.sleep(0.005)
-    return True
-
 
 def test_publishing_only_while_someone_reads() -> None:
     # The demand window is wall time: wide enough that a slow machine's 1 s step stays inside it.
@@ -175,7 +168,7 @@ def test_publishing_only_while_someone_reads() -> None:
         r.execute(WaitStep(1.0), CancelToken())
         assert r.published_frames == 8  # one read pulls one frame (+0.05), then the step's end
         r.publisher.demand_s = 0.05  # let the window close soon instead of waiting 3 s
-        assert _wait_until(lambda: not r.publisher.watched())
+        assert wait_until(lambda: not r.publisher.watched())
         r.execute(WaitStep(1.0), CancelToken())
         assert r.published_frames == 8  # the reader went quiet
     with SimRobot(SCENE, publish_hz=10.0, publish_demand_s=None) as r:
