@@ -149,12 +149,7 @@ class Attempt:
                 self.monitor.motion_started(description, ep.sim_time())
             return
         assert outcome is not None
-        ep.log.emit(ActionEndPayload(cycle=ep.cycles, index=index, action=description, status=outcome.status,
-                                     moved_mm=outcome.moved_mm, rotated_deg=outcome.rotated_deg,
-                                     gripper_width_mm=outcome.gripper_width_mm, holding=outcome.holding,
-                                     duration_s=outcome.duration_s, message=outcome.message,
-                                     gripper_commanded_mm=outcome.gripper_commanded_mm,
-                                     gripper_stalled=outcome.gripper_stalled))
+        ep.log.emit(ActionEndPayload.measured(ep.cycles, index, description, outcome))
         measured = f"{description}: {outcome.summary()}"
         ep.motion_log.append(measured)
         if self.monitor:

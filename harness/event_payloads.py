@@ -16,7 +16,7 @@ from harness.actions import Proposal
 from harness.alerts import AlertCategory, AlertLevel
 from harness.config import EpisodeConfig
 from harness.result import EpisodeResult
-from harness.robot import OutcomeStatus
+from harness.robot import ActionOutcome, OutcomeStatus
 from harness.state import Vec3
 
 Quat = tuple[float, float, float, float]  # w, x, y, z
@@ -154,6 +154,14 @@ class ActionEndPayload(_Strict):
     message: str = ""
     gripper_commanded_mm: float | None = None
     gripper_stalled: bool = False
+
+    @classmethod
+    def measured(cls, cycle: int, index: int, action: str, outcome: ActionOutcome) -> ActionEndPayload:
+        """The event of one executed action: every field it shares with the `ActionOutcome`
+        is copied from it, so a measurement both declare cannot be left out by a call site."""
+        shared = {name: getattr(outcome, name) for name in cls.model_fields
+                  if name not in ("kind", "cycle", "index", "action") and hasattr(outcome, name)}
+        return cls(cycle=cycle, index=index, action=action, **shared)
 
 
 class AlertPayload(_Strict):

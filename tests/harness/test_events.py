@@ -170,3 +170,18 @@ def test_replay_records_come_from_the_vlm_calls_of_an_old_log() -> None:
     typed = records_from_events([parse_event(r) for r in v1_records()])
     assert typed == records
     assert load_records(V1_LOG) == records  # `--replay-from` an old event log file
+
+
+def test_action_end_copies_every_measurement_it_shares_with_the_outcome() -> None:
+    from harness.event_payloads import ActionEndPayload
+    from harness.robot import ActionOutcome
+
+    outcome = ActionOutcome(status="blocked", moved_mm=(1.0, 2.0, -3.0), rotated_deg=4.0, gripper_width_mm=41.0,
+                            holding=True, duration_s=0.5, message="fingers stopped", contact=True,
+                            gripper_commanded_mm=0.0, gripper_stalled=True)
+    event = ActionEndPayload.measured(3, 1, "gripper close", outcome)
+    assert (event.cycle, event.index, event.action) == (3, 1, "gripper close")
+    shared = set(ActionEndPayload.model_fields) - {"kind", "cycle", "index", "action"}
+    for name in shared:
+        assert getattr(event, name) == getattr(outcome, name), name
+    assert shared >= {"gripper_commanded_mm", "gripper_stalled", "holding", "moved_mm"}
