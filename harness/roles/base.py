@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import json
 from dataclasses import dataclass
 from functools import cache
 from importlib import resources
@@ -11,7 +10,7 @@ from typing import Generic, TypeVar
 from pydantic import BaseModel
 
 from harness.state import Observation
-from harness.vlm.protocol import ImagePart, Message, TextPart, VLMRequest
+from harness.vlm.protocol import ImagePart, Message, TextPart, VLMRequest, schema_json
 
 T = TypeVar("T", bound=BaseModel)
 
@@ -26,12 +25,6 @@ def load_prompt(name: str) -> str:
 def prompt_version(name: str) -> str:
     first = resources.files("harness.roles").joinpath(f"prompts/{name}.txt").read_text(encoding="utf-8").splitlines()[0]
     return first.removeprefix("# prompt:").strip()
-
-
-@cache
-def schema_json(schema: type[BaseModel]) -> str:
-    """A schema's JSON schema as compact text (built once per schema: pydantic takes ~15 ms)."""
-    return json.dumps(schema.model_json_schema(), separators=(",", ":"))
 
 
 @cache

@@ -10,9 +10,8 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
+from harness.geometry import AXIS_WORD_PAIRS
 from harness.state import CameraModel, Observation
-
-_WORDS = (("forward", "backward"), ("left", "right"), ("up", "down"))
 
 
 def direction_words(v: NDArray[np.float64], min_share: float = 0.35) -> str:
@@ -20,7 +19,7 @@ def direction_words(v: NDArray[np.float64], min_share: float = 0.35) -> str:
     parts = []
     for axis in np.argsort(-np.abs(v)):
         if abs(v[axis]) >= min_share:
-            pos, neg = _WORDS[int(axis)]
+            pos, neg = AXIS_WORD_PAIRS[int(axis)]
             parts.append(pos if v[axis] > 0 else neg)
     return " and ".join(parts) or "nowhere in particular"
 

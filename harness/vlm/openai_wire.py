@@ -13,7 +13,6 @@ import json
 import re
 from dataclasses import dataclass
 from datetime import UTC, datetime
-from functools import cache
 from typing import Any
 
 import httpx
@@ -24,7 +23,7 @@ from harness.errors import VLMError
 from harness.vlm.images import to_jpeg_data_url
 from harness.vlm.jsonparse import JSONExtractionError, extract_json_object
 from harness.vlm.openai_config import OpenAIConfig
-from harness.vlm.protocol import ImagePart, Message, T, TextPart
+from harness.vlm.protocol import ImagePart, Message, T, TextPart, schema_json
 
 RETRYABLE_STATUS = frozenset({408, 409, 425, 429})
 _SCHEMA_NAME_BAD = re.compile(r"[^a-zA-Z0-9_-]")
@@ -135,16 +134,10 @@ def encode_messages(messages: tuple[Message, ...], cfg: OpenAIConfig) -> list[di
     return out
 
 
-@cache
-def _schema_text(schema: type[BaseModel]) -> str:
-    """The compact JSON schema of an answer model, built once per model."""
-    return json.dumps(schema.model_json_schema(), separators=(",", ":"))
-
-
 def schema_hint(schema: type[BaseModel]) -> str:
     return (
         "Answer with exactly one JSON object (no prose, no code fences) that matches this JSON schema:\n"
-        + _schema_text(schema)
+        + schema_json(schema)
     )
 
 
@@ -186,7 +179,7 @@ def build_payload(cfg: OpenAIConfig, schema: type[BaseModel], model: str, transc
             "type": "json_schema",
             "json_schema": {
                 "name": _SCHEMA_NAME_BAD.sub("_", schema.__name__)[:64] or "answer",
-                "schema": json.loads(_schema_text(schema)),
+                "schema": json.loads(schema_json(schema)),
                 "strict": False,
             },
         }

@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
+import json
 from dataclasses import dataclass
+from functools import cache
 from typing import Generic, Literal, Protocol, TypeVar, runtime_checkable
 
 import numpy as np
@@ -71,6 +73,13 @@ class VLMResult(Generic[T]):
     prompt_tokens: int = 0
     completion_tokens: int = 0
     attempts: int = 1
+
+
+@cache
+def schema_json(schema: type[BaseModel]) -> str:
+    """An answer model's JSON schema as compact text, built once per model (pydantic takes
+    ~15 ms to build one): what the system prompt shows and what `response_format` sends."""
+    return json.dumps(schema.model_json_schema(), separators=(",", ":"))
 
 
 @runtime_checkable
