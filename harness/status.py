@@ -53,7 +53,3 @@ FAILURE_REASONS: dict[FailureReason, str] = {
 """What each failure reason means (printed by `motormind run --help`-style docs and the API)."""
 
 assert set(FAILURE_REASONS) == set(get_args(FailureReason)), "every failure reason needs its meaning"
-
-
-def is_terminal(status: str) -> bool:
-    return status in TERMINAL_STATUSES

@@ -53,11 +53,6 @@ class SpeedLimits:
     default_deg_s: float = _ENVELOPE.default_rot_speed_deg_s
     max_deg_s: float = _ENVELOPE.max_rot_speed_deg_s
 
-    @classmethod
-    def from_envelope(cls, envelope: SafetyEnvelope) -> SpeedLimits:
-        return cls(default_mm_s=envelope.default_speed_mm_s, max_mm_s=envelope.max_speed_mm_s,
-                   default_deg_s=envelope.default_rot_speed_deg_s, max_deg_s=envelope.max_rot_speed_deg_s)
-
 
 class MotionExecutor:
     """Executes resolved steps on an ArmSim (stepping-thread only)."""
