@@ -40,6 +40,11 @@ MAX_TEX = 1024
 HOPE_FACES = 2000  # target triangles for a scanned package (from ~15,000-29,000)
 SCANNED_FACES = 1600
 MIN_DECIMATE_FACES = 600  # meshes at or below this many triangles are kept as they are
+# LIBERO's cabinet handles leave 16 mm between the bar and the drawer front; the xArm finger (8 mm
+# pad, 12 mm link outside it) needs more to close on the bar, so the posts are lengthened by this.
+HANDLE_EXTEND_MM = 14.0
+SITE_TYPES = {int(mujoco.mjtGeom.mjGEOM_BOX): "box", int(mujoco.mjtGeom.mjGEOM_CYLINDER): "cylinder",
+              int(mujoco.mjtGeom.mjGEOM_SPHERE): "sphere"}
 
 
 @dataclass(frozen=True)
@@ -57,6 +62,7 @@ class Source:
     plain: dict[str, tuple[float, float, float, float]] = field(default_factory=dict)  # material -> rgba stand-in
     stand_in: str = ""  # "", "bowl_of_revolution", "woven_box"
     grasp: str = "side"  # side: across a side narrower than the gripper's opening; rim: by the wall or handle
+    handle_extend_mm: float = 0.0  # lengthen drawer handles' posts by this much (finger clearance behind the bar)
 
 
 HOPE = "stable_hope_objects"
@@ -98,7 +104,7 @@ SOURCES: tuple[Source, ...] = (
     Source("white_yellow_mug", f"{TURBO}/white_yellow_mug/white_yellow_mug.xml", "object", 0.30, "a ceramic mug",
            "a white and yellow mug", 0.0, SCANNED_FACES, plain={"white_yellow_mug": (0.96, 0.86, 0.42, 1.0)}, grasp="rim"),
     Source("wooden_cabinet", "articulated_objects/wooden_cabinet.xml", "fixture", 6.0, "a small wooden cabinet",
-           "a wooden cabinet with three drawers"),
+           "a wooden cabinet with three drawers", handle_extend_mm=HANDLE_EXTEND_MM),
     Source("flat_stove", "articulated_objects/flat_stove.xml", "fixture", 4.0, "a flat electric stove", "a flat stove with a knob"),
 )
 TEXTURES = ("martin_novak_wood_table.png", "table_light_wood.png", "light-gray-floor-tile.png", "gray_plaster.png",
@@ -363,6 +369,7 @@ def convert(src: Source, source_dir: Path, out_dir: Path) -> dict[str, Any]:
     R = _quat_mat(tilt)
     out_bodies: list[dict[str, Any]] = []
     mesh_notes: list[str] = []
+    geometry_notes: list[str] = []  # where we changed LIBERO's geometry (for the gripper)
     mesh_scales: dict[str, list[float]] = {}
     n_mesh = 0
     for b in bodies:
@@ -405,14 +412,19 @@ def convert(src: Source, source_dir: Path, out_dir: Path) -> dict[str, Any]:
                          "axis": [float(x) for x in model.jnt_axis[j]], "pos": [float(x) for x in model.jnt_pos[j]],
                          "range": [float(x) for x in model.jnt_range[j]], "limited": bool(model.jnt_limited[j]),
                          "damping": float(model.dof_damping[model.jnt_dofadr[j]])})
+        sites = [{"name": model.site(i).name, "type": SITE_TYPES[int(model.site_type[i])], "pos": model.site_pos[i].copy(),
+                  "quat": model.site_quat[i].copy(), "size": model.site_size[i].copy()}
+                 for i in (int(x) for x in np.nonzero(model.site_bodyid == b)[0]) if model.site(i).name]
         out_bodies.append({"name": "root" if b == root else model.body(b).name,
                            "parent": None if b == root else bodies.index(int(model.body_parentid[b])),
                            "pos": model.body_pos[b].copy() if b != root else np.zeros(3),
                            "quat": model.body_quat[b].copy() if b != root else np.array([1.0, 0, 0, 0]),
-                           "joints": jnts, "visuals": visuals, "collisions": collisions})
+                           "joints": jnts, "visuals": visuals, "collisions": collisions, "sites": sites})
+        if src.handle_extend_mm and any(j["type"] == "slide" for j in jnts):
+            geometry_notes.append(_extend_handle(out_bodies[-1], src.handle_extend_mm / 1000.0))
     # Tilt the root's contents, then put the collision footprint's centre at the origin, bottom at z = 0.
     rootb = out_bodies[0]
-    for item in rootb["visuals"] + rootb["collisions"]:
+    for item in rootb["visuals"] + rootb["collisions"] + rootb["sites"]:
         if "_verts" in item:
             item["_verts"] = item["_verts"] @ R.T
         else:
@@ -423,7 +435,7 @@ def convert(src: Source, source_dir: Path, out_dir: Path) -> dict[str, Any]:
     world_boxes = _world_boxes(out_bodies)
     lo, hi = world_boxes.min(0), world_boxes.max(0)
     shift = -np.array([(lo[0] + hi[0]) / 2, (lo[1] + hi[1]) / 2, lo[2]])
-    for item in rootb["visuals"] + rootb["collisions"]:
+    for item in rootb["visuals"] + rootb["collisions"] + rootb["sites"]:
         if "_verts" in item:
             item["_verts"] = item["_verts"] + shift
         else:
@@ -463,10 +475,54 @@ def convert(src: Source, source_dir: Path, out_dir: Path) -> dict[str, Any]:
         "libero_collision_extents_mm": [round(float(s) * 1000, 1) for s in (lib_hi - lib_lo)],
         "stand_in": bool(src.stand_in) or bool(missing_mesh), "stand_in_notes": stand_in_notes,
         "plain_materials": plain, "missing_upstream": {"textures": missing_tex, "meshes": missing_mesh},
-        "mesh_notes": mesh_notes, "texture_notes": tex_notes, "bodies": _jsonable(out_bodies),
+        "mesh_notes": mesh_notes, "texture_notes": tex_notes, **({"geometry_notes": geometry_notes} if geometry_notes else {}),
+        "bodies": _jsonable(out_bodies),
     }
     (dst / "model.json").write_text(json.dumps(meta, indent=1) + "\n")
     return meta
+
+
+def _extend_handle(body: dict[str, Any], extra: float) -> str:
+    """Lengthen a drawer handle's posts by `extra` metres along the drawer's opening direction
+    (the slide axis, signed towards the longer side of its range): the bar moves out by `extra`,
+    the posts grow by it, the handle's visual mesh is stretched the same way (vertices between
+    the drawer front and the bar's inner face linearly, the bar's rigidly). The drawer front is
+    the outer face of the drawer's wide boxes (>= 100 mm across); the handle is what lies beyond."""
+    j = next(j for j in body["joints"] if j["type"] == "slide")
+    axis = np.asarray(j["axis"], float)
+    out = axis if abs(j["range"][1]) > abs(j["range"][0]) else -axis
+
+    def extent(c: dict[str, Any]) -> np.ndarray:
+        return _box_corners(c["pos"], c["quat"], c["size"]) @ out
+
+    def across(c: dict[str, Any]) -> float:
+        pts = _box_corners(c["pos"], c["quat"], c["size"])
+        return float(np.max(np.ptp(pts - np.outer(pts @ out, out), axis=0)))
+
+    front = max(float(extent(c).max()) for c in body["collisions"] if across(c) >= 0.1)
+    handle = [c for c in body["collisions"] if float(np.asarray(c["pos"]) @ out) > front]
+    bar_inner = max(float(extent(c).min()) for c in handle)  # the outermost box is the bar
+    s_in = bar_inner - front
+    for c in handle:
+        if float(extent(c).min()) >= bar_inner - 1e-6:  # the bar: moved out
+            c["pos"] = np.asarray(c["pos"]) + extra * out
+        else:  # a post: longer by `extra`, its outer end at the moved bar
+            rot = _quat_mat(c["quat"])
+            k = int(np.argmax(np.abs(rot.T @ out)))
+            c["size"] = np.asarray(c["size"], float).copy()
+            c["size"][k] += extra / 2
+            c["pos"] = np.asarray(c["pos"]) + extra / 2 * out
+    n = 0
+    for v in body["visuals"]:
+        if "_verts" not in v:
+            continue
+        s = v["_verts"] @ out - front
+        if float(np.median(s)) <= 0.0:  # not the handle's mesh
+            continue
+        shift = np.clip(s / s_in, 0.0, 1.0) * extra
+        v["_verts"] = v["_verts"] + np.outer(shift, out)
+        n += 1
+    return f"{body['name']}: handle posts lengthened by {extra * 1000:.0f} mm ({len(handle)} boxes, {n} mesh)"
 
 
 def _texture_source(xml: Path, tex_name: str) -> Path:
@@ -538,6 +594,8 @@ def _provenance(metas: list[dict[str, Any]], textures: list[str], out_dir: Path)
             stand.append("STAND-IN: " + "; ".join(m["stand_in_notes"]))
         if m["plain_materials"]:
             stand.append("plain material for " + ", ".join(m["plain_materials"]))
+        if m.get("geometry_notes"):
+            stand.append("CHANGED: " + "; ".join(m["geometry_notes"]))
         size = "x".join(f"{s:.0f}" for s in m["size_mm"])
         rows.append(f"| {m['name']} | `{m['libero_source']}` | {m['kind']} | {src_v} -> {verts} | {tex} | "
                     f"{m['libero_mass_kg']:.3f} -> {m['mass_kg']:.2f} ({m['mass_note']}) | {size} | {'; '.join(stand) or '-'} |")
@@ -563,7 +621,10 @@ def _provenance(metas: list[dict[str, Any]], textures: list[str], out_dir: Path)
         "- Scale: LIBERO's mesh `scale` (0.005-1.0, listed per mesh as `libero_mesh_scale` in model.json) is baked in: the OBJ "
         "files are in metres and load at scale 1.",
         "- Fixtures (cabinet, stove): LIBERO's body tree and joints are kept as they are (the drawers' slide joints, the knob's "
-        "hinge, their ranges and damping); the base is static.",
+        "hinge, their ranges and damping); the base is static. The cabinet's handle posts are lengthened by "
+        f"{HANDLE_EXTEND_MM:.0f} mm (collision boxes and visual mesh) so a finger fits between the bar and the drawer front.",
+        "- Sites: LIBERO's named sites inside the model (the BDDL regions: a drawer's inside, the cabinet's top, the stove's cook "
+        "region, a basket's inside) are kept in `sites` of their body, in the same converted frame as the geoms.",
         "- Mass: LIBERO gives density 100 kg/m^3 (10-70 g for a package); we set plausible real masses (0.05-0.5 kg for what "
         "the gripper lifts), spread over the collision boxes by volume.",
         "",

@@ -37,6 +37,9 @@ FRICTION = (0.9, 0.01, 0.0005)  # as sim.scene's primitives
 SOLREF = (0.01, 1.0)
 SOLIMP = (0.95, 0.99, 0.001, 0.5, 2.0)
 CONDIM = 4
+SITE_GROUP = 4  # LIBERO's named sites (BDDL regions): drawn by no camera
+_SITE_TYPES = {"box": mujoco.mjtGeom.mjGEOM_BOX, "cylinder": mujoco.mjtGeom.mjGEOM_CYLINDER,
+               "sphere": mujoco.mjtGeom.mjGEOM_SPHERE}
 FIXTURE_PART_DENSITY = 500.0  # kg/m^3 for a fixture's moving parts (wood)
 _JOINT_TYPES = {"slide": mujoco.mjtJoint.mjJNT_SLIDE, "hinge": mujoco.mjtJoint.mjJNT_HINGE}
 
@@ -134,12 +137,21 @@ def _add_geoms(body: mujoco.MjsBody, instance: str, m: AssetModel, spec_body: di
         counter[1] += 1
 
 
+def _add_sites(body: mujoco.MjsBody, instance: str, spec_body: dict[str, Any]) -> None:
+    """LIBERO's named sites of one body (the BDDL regions) as `<instance>/<site>`, group 4, invisible."""
+    for site in spec_body.get("sites", ()):
+        body.add_site(name=f"{instance}/{site['name']}", type=_SITE_TYPES[site["type"]], pos=list(site["pos"]),
+                      quat=list(site["quat"]), size=list(site["size"]), group=SITE_GROUP, rgba=[0.8, 0.8, 0.0, 0.0])
+
+
 def add_object(spec: mujoco.MjSpec, model: str, instance: str, pos: Sequence[float] = (0.0, 0.0, 0.0),
                yaw_deg: float = 0.0, *, parent: mujoco.MjsBody | None = None) -> mujoco.MjsBody:
     """Add an instance of converted model `model` to `spec` with its footprint centre at `pos`
     (metres, in `parent`'s frame, the world by default) turned by `yaw_deg` about z. Objects and
     receivers get a free joint `<instance>/free`; fixtures are static with their parts' joints
-    named `<instance>/<joint>`. Returns the instance's body. Raises SceneError for a name the
+    named `<instance>/<joint>`. LIBERO's named sites (BDDL regions) become sites `<instance>/<site>`
+    on their part's body (a drawer's region moves with the drawer), group 4, transparent. Returns
+    the instance's body. Raises SceneError for a name the
     spec already holds, UnknownCatalogEntry for an unknown model."""
     m = get_model(model)
     if spec.body(instance) is not None:
@@ -162,6 +174,7 @@ def add_object(spec: mujoco.MjSpec, model: str, instance: str, pos: Sequence[flo
     counter = [0, 0]
     made = [root]
     _add_geoms(root, instance, m, bodies[0], counter, root_density)
+    _add_sites(root, instance, bodies[0])
     for b in bodies[1:]:
         child = made[b["parent"]].add_body(name=f"{instance}/{b['name']}", pos=list(b["pos"]), quat=list(b["quat"]))
         for j in b["joints"]:
@@ -176,6 +189,7 @@ def add_object(spec: mujoco.MjSpec, model: str, instance: str, pos: Sequence[flo
                                                               else mujoco.mjtLimited.mjLIMITED_FALSE),
                             damping=float(j["damping"]), armature=0.001)
         _add_geoms(child, instance, m, b, counter, FIXTURE_PART_DENSITY)
+        _add_sites(child, instance, b)
         made.append(child)
     return root
 
