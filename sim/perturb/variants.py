@@ -12,7 +12,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from sim.libero_assets import ObjectLook
+from sim.libero_assets import ObjectLook, get_model
 
 Rgba = tuple[float, float, float, float]
 # Paints replace a plain material (or drop a texture); tints multiply a texture (labels, wood).
@@ -44,6 +44,14 @@ class ObjectVariant:
     model: str
     look: ObjectLook | None = None
     approximation: str = ""
+
+    @property
+    def size_mm(self) -> tuple[float, float, float]:
+        """The built instance's size (the model's, times the look's scale): what layout, overlap
+        and grasp checks must use instead of the category's model."""
+        k = self.look.scale if self.look is not None else 1.0
+        sx, sy, sz = get_model(self.model).size_mm
+        return (sx * k, sy * k, sz * k)
 
     @property
     def realisation(self) -> str:

@@ -6,7 +6,6 @@ specs and no-op perturbations are refused with what is valid."""
 from __future__ import annotations
 
 import importlib.util
-import os
 from collections.abc import Iterator
 from dataclasses import replace
 from pathlib import Path
@@ -16,10 +15,11 @@ import mujoco
 import numpy as np
 import pytest
 
+import sim  # noqa: F401  (sets MUJOCO_GL)
 from sim.bddl import BddlProblem, load_bddl, parse_goal
 from sim.bddl.mapping import MODEL_NAMES, map_problem
 from sim.errors import SceneError
-from sim.libero_assets import ObjectLook, add_object
+from sim.libero_assets import ObjectLook, add_object, get_model
 from sim.perturb import (
     ENVIRONMENT_VARIANTS,
     KINDS,
@@ -36,8 +36,6 @@ from sim.perturb import (
     task_stems,
     variants,
 )
-
-os.environ.setdefault("MUJOCO_GL", "egl")
 
 ROOT = Path(__file__).resolve().parents[2]
 BDDL_DIR = ROOT / "sim" / "tasks" / "bddl"
@@ -115,6 +113,8 @@ def test_every_variant_name_is_realised_and_documented() -> None:
     readme = (ROOT / "sim" / "perturb" / "README.md").read_text(encoding="utf-8")
     for name in (*OBJECT_VARIANTS, *ENVIRONMENT_VARIANTS):
         assert f"| `{name}` |" in readme, f"{name} missing from the README table"
+    assert OBJECT_VARIANTS["bigger_milk"].size_mm == pytest.approx(tuple(1.2 * s for s in get_model("milk").size_mm))
+    assert OBJECT_VARIANTS["red_bowl"].size_mm == get_model("red_bowl").size_mm
     workspaces = {w for s in STEMS for w in task_perturbations(s).environments}
     assert workspaces == set(ENVIRONMENT_VARIANTS)
 
