@@ -12,10 +12,17 @@ LIBERO's meaning (libero/envs/objects/articulated_objects.py, object_states/base
 - FlatStove: the knob is the hinge `button` about the model's +z, range -0.005..2.1 rad;
   `turn_on`: qpos >= 0.5 rad (min of default_turnon_ranges [0.5, 2.1]); `turn_off`: qpos < 0.0
   (max of default_turnoff_ranges [-0.005, 0.0]). Positive is counter-clockwise seen from above.
-- Regions (SiteObject.in_box): a point is inside a site when it lies within the site's
-  world-axis-aligned half extents |R @ size| of its centre, the lower bound lowered by 10 mm.
-  `under` (On for a site): the point's offset in the site's frame lies within the half size in x
-  and y and between size_z - 5 mm and size_z + 100 mm above the centre.
+- Regions: BDDL `In` (a drawer's inside, a basket) is SiteObject.in_box: a point is inside a
+  site when it lies within the site's world-axis-aligned half extents |R @ size| of its centre,
+  the lower bound lowered by 10 mm (`in_site_region`). BDDL `On` a site (the cabinet's top_side,
+  the stove's cook_region) is SiteObject.under: the point's offset in the site's frame lies within
+  the half size in x and y and between size_z - 5 mm and size_z + 100 mm above the centre
+  (`on_site_region`), AND the object touches the fixture (a contact test left to the caller).
+  LIBERO tests the object's body origin; the converted objects' origin is their footprint's
+  bottom centre, so the caller picks the point its predicate means.
+
+The converted cabinet's drawers stop physically at qpos +1.7 mm (the front against the shelf),
+so LIBERO's "closed" (qpos > 0) holds with 1.7 mm to spare when a drawer is pushed fully in.
 """
 
 from __future__ import annotations

@@ -12,6 +12,12 @@ Conventions shared by every recipe: the tool points straight down; `ToolPose.fin
 fingers' closing axis (the tool's y) in the base frame; the finger pads span from 5 mm below the
 tool point to 31 mm above it (their centre 13 mm above); the housing starts 87 mm above the tool
 point; the fingers open to 86 mm. Grasps hold by friction (and by the pads pushing on a handle).
+
+Known limit: the drawer recipes work for the cabinet's TOP drawer only. LIBERO stacks the three
+handles exactly above one another, 73 mm apart; a finger behind a lower drawer's bar (it reaches
+92 mm up) is also behind the bar above and drags that drawer out too, and the housing (45 mm
+either side of the tool point along the closing axis) cannot pass under the upper bar. Lower
+drawers need a tilted tool (fingers leaning towards the robot) and a diagonal approach.
 """
 
 from __future__ import annotations
@@ -194,8 +200,9 @@ def close_drawer(handle_mm: VecLike, pull_dir: VecLike, opening_mm: float, tool:
 
     The fingers close fully first (at their stop they cannot be pushed in, unlike an open finger,
     which the 15 N grip actuator lets yield), their closing axis along `pull_dir`, the pads' face
-    4 mm out from the bar. Assumes `handle_mm` is the bar's present centre (within ~4 mm along
-    `pull_dir`), `pull_dir` the drawer's opening direction, and (as `hook_handle`)
+    4 mm out from the bar. Assumes `handle_mm` is the bar's present centre (within ~3 mm along
+    `pull_dir`: an estimate that far towards the robot leaves the drawer that far short of
+    closed), `pull_dir` the drawer's opening direction, and (as `hook_handle`)
     `clear_above_mm` the top of anything over the handle on the robot's side."""
     u = _flat_unit(pull_dir)
     h = _v(handle_mm)
@@ -236,11 +243,18 @@ def turn_knob(knob_mm: VecLike, ridge_dir: VecLike, tool: ToolPose, angle_deg: f
     return steps
 
 
+def turn_knob_off(knob_mm: VecLike, ridge_dir: VecLike, tool: ToolPose, angle_now_deg: float) -> list[Step]:
+    """Turn a knob at `angle_now_deg` back past zero (LIBERO's flat stove is off only below 0;
+    its hinge stops at -0.3 deg): `turn_knob` by -(angle_now_deg + 8). Assumes as `turn_knob`;
+    `ridge_dir` is the ridge's present direction."""
+    return turn_knob(knob_mm, ridge_dir, tool, angle_deg=-(angle_now_deg + 8.0))
+
+
 # ---------------------------------------------------------------- rims and pushes
 
 
 def rim_grasp(centre_mm: VecLike, rim_radius_mm: float, rim_top_mm: float, tool: ToolPose,
-              wall_mm: float = 5.0, side_dir: VecLike | None = None, depth_mm: float = 22.0,
+              wall_mm: float = 5.0, side_dir: VecLike | None = None, depth_mm: float = 28.0,
               lift_mm: float = 100.0) -> list[Step]:
     """Pick a round vessel too wide for the fingers by its wall: one finger inside, one outside,
     closing on the wall from above, then lift `lift_mm`.
@@ -250,7 +264,9 @@ def rim_grasp(centre_mm: VecLike, rim_radius_mm: float, rim_top_mm: float, tool:
     near vertical over the top `depth_mm` (the pads close there: their bottom `depth_mm` below the
     rim). The grasp point is on the rim in `side_dir` from the centre (default: along the
     fingers' present axis, so the tool need not turn; for a mug give the side away from its
-    handle). The fingers open to wall + 2 x 16 mm, so the centre estimate must be within ~12 mm."""
+    handle). The fingers open to wall + 2 x 16 mm, so the centre estimate must be within ~12 mm
+    (tested within 5 mm). A vessel held by its rim tips about the grip under its own weight (LIBERO's
+    black bowl ~15 deg, the ramekin ~9, the red mug ~7) but does not slip."""
     c = _v(centre_mm)
     side = _flat_unit(side_dir) if side_dir is not None else _flat_unit(tool.finger_axis)
     wall_pt = c + side * rim_radius_mm

@@ -82,7 +82,7 @@ def test_open_and_close_a_drawer_by_its_handle(level: str) -> None:
         above = fx.DRAWER_LEVELS.index(level) - 1
         clear = None if above < 0 else float(fx.handle_box_mm(m, d, "cab", fx.DRAWER_LEVELS[above])[1][2])
         region0, _ = fx.site_pose(m, d, f"cab/{level}_region")
-        _run(arm, skills.open_drawer(handle, pull, _tool(arm), clear_above_mm=clear))
+        _run(arm, skills.open_drawer(handle + (2.0, 6.0, 2.0), pull, _tool(arm), clear_above_mm=clear))  # estimate off
         opening = fx.drawer_opening_mm(m, d, "cab", level)
         print(f"{level} drawer opened to {opening:.1f} mm")
         assert fx.drawer_is_open(m, d, "cab", level), opening
@@ -93,7 +93,7 @@ def test_open_and_close_a_drawer_by_its_handle(level: str) -> None:
         assert fx.in_site_region(m, d, region1, f"cab/{level}_region")
         assert not fx.in_site_region(m, d, region0 + pull * 5.0, f"cab/{level}_region")
         handle = fx.handle_position_mm(m, d, "cab", level)
-        _run(arm, skills.close_drawer(handle, pull, opening, _tool(arm), clear_above_mm=clear))
+        _run(arm, skills.close_drawer(handle + (1.0, -5.0, -2.0), pull, opening, _tool(arm), clear_above_mm=clear))
         closed = fx.drawer_opening_mm(m, d, "cab", level)
         print(f"{level} drawer closed to {closed:.1f} mm")
         assert fx.drawer_is_closed(m, d, "cab", level), closed
@@ -142,11 +142,17 @@ def test_turn_the_stove_on_by_its_knob() -> None:
         knob = fx.knob_position_mm(m, d, "stove")
         assert fx.stove_off(m, d, "stove") is False and not fx.stove_on(m, d, "stove")  # LIBERO: off is qpos < 0
         ridge = d.xmat[m.body("stove/button").id].reshape(3, 3)[:, 1]  # the ridge runs along the knob body's y
-        _run(arm, skills.turn_knob(knob, ridge, _tool(arm), angle_deg=45.0))
+        estimate = knob + (2.0, -2.0, 1.0)  # a perception estimate, a few mm off
+        _run(arm, skills.turn_knob(estimate, ridge, _tool(arm), angle_deg=45.0))
         angle = fx.knob_angle_deg(m, d, "stove")
         print(f"knob turned to {angle:.1f} deg")
         assert fx.stove_on(m, d, "stove"), angle
         assert 30.0 < angle < 60.0
+        ridge = d.xmat[m.body("stove/button").id].reshape(3, 3)[:, 1]
+        _run(arm, skills.turn_knob_off(estimate, ridge, _tool(arm), angle))
+        off = fx.knob_angle_deg(m, d, "stove")
+        print(f"knob turned back to {off:.2f} deg")
+        assert fx.stove_off(m, d, "stove") and not fx.stove_on(m, d, "stove"), off
         assert np.allclose(d.xpos[m.body("stove").id], base0)
     finally:
         arm.rig.close()
@@ -176,13 +182,13 @@ def test_rim_grasp_lifts_and_holds(name: str, wall_z: float, side: tuple[float, 
         obj = m.body("obj").id
         p0 = d.xpos[obj] * 1000.0
         offset, radius, rim_top, wall = _vessel(name, wall_z)
-        centre = (p0[0] + offset[0], p0[1] + offset[1], p0[2])
+        centre = (p0[0] + offset[0] + 3.0, p0[1] + offset[1] - 3.0, p0[2])  # an estimate 4 mm off
         outs = _run(arm, skills.rim_grasp(centre, radius, p0[2] + rim_top, _tool(arm), wall_mm=wall, side_dir=side))
         grip = next(o for o in reversed(outs) if o.gripper_commanded_mm == 0.0)
         assert grip.holding and 0.5 * wall < grip.gripper_width_mm < wall + 3.0, grip
         z_lift = d.xpos[obj][2] * 1000.0
         print(f"{name}: wall {wall:.1f} mm at r {radius:.1f}, held at {grip.gripper_width_mm:.1f} mm, rose {z_lift - p0[2]:.1f} mm")
-        assert z_lift - p0[2] > 80.0  # the lift is 100 mm; a rim-held vessel tips a little under its own weight
+        assert z_lift - p0[2] > 85.0  # the lift is 100 mm; a rim-held vessel tips a little under its own weight
         assert _pads_touching(arm, "obj") == (True, True)  # pinched between both pads
         out = MotionExecutor(arm, SpeedLimits(), threading.Event()).execute(WaitStep(1.0), CancelToken())
         assert out.holding
