@@ -37,6 +37,7 @@ VecLike = Sequence[float] | np.ndarray  # an estimate, mm or a direction
 PAD_CENTRE_ABOVE_TCP_MM = 13.0
 PAD_BELOW_TCP_MM = 5.0
 PAD_HALF_THICK_MM = 4.0
+PAD_HALF_WIDTH_MM = 11.0  # across the closing axis
 HOUSING_ABOVE_TCP_MM = 87.0
 MAX_OPEN_MM = 86.0
 TRAVEL_CLEAR_MM = 60.0  # tool point this far above what it approaches while travelling
@@ -199,19 +200,23 @@ def close_drawer(handle_mm: VecLike, pull_dir: VecLike, opening_mm: float, tool:
     rise off it.
 
     The fingers close fully first (at their stop they cannot be pushed in, unlike an open finger,
-    which the 15 N grip actuator lets yield), their closing axis along `pull_dir`, the pads' face
-    4 mm out from the bar. Assumes `handle_mm` is the bar's present centre (within ~3 mm along
-    `pull_dir`: an estimate that far towards the robot leaves the drawer that far short of
-    closed), `pull_dir` the drawer's opening direction, and (as `hook_handle`)
-    `clear_above_mm` the top of anything over the handle on the robot's side."""
+    which the 15 N grip actuator lets yield), their closing axis across `pull_dir` (so the whole
+    hand stays within 11 mm of the bar on the robot's side below the housing, and the housing
+    reaches 30 mm either side along `pull_dir`), the pads' side faces 4 mm out from the bar.
+    Assumes `handle_mm` is the bar's present centre (within ~3 mm along `pull_dir`: an estimate
+    that far towards the robot leaves the drawer that far short of closed), `pull_dir` the
+    drawer's opening direction, and (as `hook_handle`) `clear_above_mm` the top of anything over
+    the handle on the robot's side. Works for the top and the middle drawer of LIBERO's cabinet;
+    for the bottom one, the housing meets the top drawer's handle in the last 15 mm."""
     u = _flat_unit(pull_dir)
     h = _v(handle_mm)
-    xy = h + u * (bar_depth_mm / 2 + HOOK_CLEARANCE_MM + 2 * PAD_HALF_THICK_MM)
+    across = np.array([-u[1], u[0], 0.0])
+    xy = h + u * (bar_depth_mm / 2 + HOOK_CLEARANCE_MM + PAD_HALF_WIDTH_MM)
     z = h[2] - PAD_CENTRE_ABOVE_TCP_MM
     if clear_above_mm is not None:
         z = max(z, clear_above_mm + HOUSING_MARGIN_MM - HOUSING_ABOVE_TCP_MM)
     steps: list[Step] = [Grip(0.0)]
-    approach, _ = _approach(tool, np.array([xy[0], xy[1], z]), max(h[2], clear_above_mm or h[2]) + TRAVEL_CLEAR_MM, u, 0.0)
+    approach, _ = _approach(tool, np.array([xy[0], xy[1], z]), max(h[2], clear_above_mm or h[2]) + TRAVEL_CLEAR_MM, across, 0.0)
     steps += approach[1:]
     steps.append(Move(_tup(-u * (HOOK_CLEARANCE_MM + opening_mm + overshoot_mm)), SLOW_MM_S))
     steps.append(Move((0.0, 0.0, TRAVEL_CLEAR_MM)))

@@ -104,6 +104,33 @@ def test_open_and_close_a_drawer_by_its_handle(level: str) -> None:
         arm.rig.close()
 
 
+@pytest.mark.parametrize("level", ["middle", pytest.param("bottom", marks=pytest.mark.xfail(
+    strict=True, reason="closing the bottom drawer, the housing meets the top drawer's handle in the last 15 mm"))])
+def test_close_a_lower_drawer_that_starts_open(level: str) -> None:
+    """A lower drawer that starts 150 mm out (LIBERO's scenes start drawers open this way) is
+    pushed in by its handle past LIBERO's closed threshold without touching the drawers above."""
+    arm = _arm([CABINET])
+    try:
+        m, d = arm.model, arm.data
+        d.qpos[m.jnt_qposadr[m.joint(fx.drawer_joint("cab", level)).id]] = -0.150  # the scene's initial state
+        mujoco.mj_forward(m, d)
+        assert fx.drawer_is_open(m, d, "cab", level)
+        above = fx.DRAWER_LEVELS[fx.DRAWER_LEVELS.index(level) - 1]
+        clear = float(fx.handle_box_mm(m, d, "cab", above)[1][2])
+        handle = fx.handle_position_mm(m, d, "cab", level)
+        pull = fx.drawer_pull_direction(m, d, "cab", level)
+        opening = fx.drawer_opening_mm(m, d, "cab", level)
+        _run(arm, skills.close_drawer(handle + (1.0, 5.0, 0.0), pull, opening, _tool(arm), clear_above_mm=clear))
+        closed = fx.drawer_opening_mm(m, d, "cab", level)
+        print(f"{level} drawer closed from {opening:.0f} to {closed:.1f} mm")
+        assert fx.drawer_is_closed(m, d, "cab", level), closed
+        for lv in fx.DRAWER_LEVELS:
+            if lv != level:
+                assert abs(fx.drawer_opening_mm(m, d, "cab", lv)) < 2.0
+    finally:
+        arm.rig.close()
+
+
 def test_fixture_regions_are_sites_of_their_parts() -> None:
     """Every BDDL region of a fixture (sim.bddl.mapping.FIXTURE_REGIONS) is a hidden site
     `<instance>/<site>` on the part that carries it; LIBERO's In/On tests read them."""
