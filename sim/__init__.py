@@ -6,7 +6,7 @@ import os
 
 os.environ.setdefault("MUJOCO_GL", "egl")
 
-from sim.catalog import CATALOG, OBJECT_NAMES, RECEIVER_NAMES, CatalogEntry, get_entry, register  # noqa: E402
+from sim.catalog import CATALOG, OBJECT_NAMES, RECEIVER_NAMES, CatalogEntry, get_entry  # noqa: E402
 from sim.errors import SceneError, SimClosed, SimError, UnknownCatalogEntry, UnknownObject  # noqa: E402
 from sim.motion import SpeedLimits  # noqa: E402
 from sim.robot import SimRobot  # noqa: E402
@@ -16,5 +16,5 @@ from sim.world import ObjectState, WorldSnapshot  # noqa: E402
 __all__ = [
     "CATALOG", "OBJECT_NAMES", "RECEIVER_NAMES", "CatalogEntry", "ObjectState", "Placement", "Scene", "SceneError",
     "SimClosed", "SimError", "SimRobot", "SpeedLimits", "UnknownCatalogEntry", "UnknownObject", "WorldSnapshot",
-    "build_scene", "get_entry", "register",
+    "build_scene", "get_entry",
 ]

@@ -56,6 +56,7 @@ class ArmSim:
         self.item_names = tuple(scene.items)
         for k, item in enumerate(scene.items.values()):
             self.geom_item[list(item.geom_ids)] = k
+        self.seg_names, self.geom_seg = self._segment_labels()
         self.ik = DiffIK()
         self.rig = CameraRig(self.model)
         self.pace: Callable[[], None] = lambda: None  # realtime mode sleeps here once per control step
@@ -65,9 +66,33 @@ class ArmSim:
         self.gripper = GripperGauge(0.0)  # what the gripper measures (widths only); reset_home sets it
         self.reset_home()
 
+    def _segment_labels(self) -> tuple[tuple[str, ...], NDArray[np.int64]]:
+        """Segmentation labels: every scene item, and each moving part of a fixture on its own
+        (`flat_stove_1_burner`, `flat_stove_1_button`, `wooden_cabinet_1_cabinet_top`: a drawer),
+        as a person sees a stove's burner and knob as things of their own."""
+        m = self.model
+        names = list(self.item_names)
+        seg = self.geom_item.copy()
+        for name, item in self.scene.items.items():
+            if item.entry.kind != "fixture":
+                continue
+            for b in range(m.nbody):
+                bname = m.body(b).name
+                parent = m.body(int(m.body_parentid[b])).name
+                if not bname.startswith(name + "/") or bname.endswith("/base") or parent not in (name, name + "/base"):
+                    continue
+                part = len(names)
+                names.append(f"{name}_{bname.split('/', 1)[1]}")
+                bodies = [b] + [c for c in range(b + 1, m.nbody) if m.body(c).name.startswith(bname + "/")
+                                or int(m.body_parentid[c]) == b]
+                seg[np.isin(m.geom_bodyid, bodies)] = part
+        return tuple(names), seg
+
     # ---- setup -------------------------------------------------------------------------------
     def reset_home(self, gap_m: float = 0.08, settle_s: float = 0.3) -> None:
         d = self.data
+        for name, value in self.scene.initial_joints.items():
+            d.qpos[self.model.jnt_qposadr[self.model.joint(name).id]] = value
         q = np.radians(HOME_JOINTS_DEG)
         d.qpos[self.arm_qpos] = q
         d.ctrl[self.arm_act] = q
@@ -155,7 +180,7 @@ class ArmSim:
             return None
         left, right = self.pad_contacts()
         both = left & right
-        free = [n for n in both if self.scene.items[n].entry.kind == "object"]
+        free = [n for n in both if self.scene.items[n].entry.graspable]
         return free[0] if free else None
 
     def set_arm_ctrl(self, q: NDArray[np.float64]) -> None:
@@ -196,12 +221,13 @@ class ArmSim:
         )
 
     def segmentation(self, camera: str, size: tuple[int, int]) -> NDArray[np.int32]:
-        """Per-pixel index into `item_names` (-1: not a scene item; -2: the robot; -3: the table)."""
+        """Per-pixel index into `seg_names` (scene items, then fixture parts; -1: none; -2: the
+        robot; -3: the table)."""
         geoms = self.rig.segmentation(self.data, camera, size)
         labels = np.full(geoms.shape, -1, dtype=np.int32)
         valid = geoms >= 0
         g = geoms[valid]
-        lab = self.geom_item[g].astype(np.int32)
+        lab = self.geom_seg[g].astype(np.int32)
         lab[(lab < 0) & self.robot_geom[g]] = -2
         lab[g == self.scene.table_geom] = -3
         labels[valid] = lab

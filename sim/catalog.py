@@ -1,48 +1,65 @@
-"""The object catalog: graspable objects and receivers from the paper's (LIBERO-like) tasks.
+"""The object catalog: LIBERO's objects, receivers and fixtures as the tasks and the oracle know them.
 
-Dimensions are millimetres in the entry's own frame (x along its length, y across, z up, origin
-at the centre of its footprint on the table). Graspable objects are 35-60 mm wide along y, the
-gripper's closing direction at yaw 0 with the tool pointing down. Receivers are static (mocap)
-bodies made of a floor and low walls; `inner_half_mm` and `floor_top_mm` describe the region
-an "inside" test uses.
+Every entry is one converted LIBERO model (`sim/assets/libero/<model>/`, see its PROVENANCE.md),
+named by its model name; `sim.scene` adds it with `sim.libero_assets.add_object`. What the
+catalog adds to the model's own metadata (size, mass, kind) is what a person knows of such a
+thing: its colour and look in words, whether and how a parallel gripper holds it (`grasp`), its
+overall shape (`shape`, for turning the fingers across a box's narrow side), and for receivers
+the region a placed object comes to rest in (`inner_half_mm`, `floor_top_mm`, measured from the
+model's collision boxes). Dimensions are millimetres in the entry's own frame (x along its
+length, y across, z up, origin at the centre of its footprint, bottom at z = 0).
 """
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field
+from functools import cache
 from typing import Literal
 
 from sim.errors import UnknownCatalogEntry
+from sim.libero_assets import get_model, model_names
 
-Kind = Literal["object", "receiver"]
+Kind = Literal["object", "receiver", "fixture"]
+Grasp = Literal["body", "rim"]
+Shape = Literal["box", "round"]
 Rgba = tuple[float, float, float, float]
 
 
 @dataclass(frozen=True)
-class Part:
-    """One geom: `shape` box (half sizes x, y, z) or cylinder (radius, half height), centre in mm."""
-
-    shape: Literal["box", "cylinder"]
-    half_mm: tuple[float, ...]
-    pos_mm: tuple[float, float, float]
-    yaw_deg: float = 0.0
-    rgba: Rgba | None = None
-
-
-@dataclass(frozen=True)
 class CatalogEntry:
+    """One catalog model. `kind`: "object" (something to pick up), "receiver" (something to put
+    things in or on; free bodies that can be pushed and tipped), "fixture" (static base, moving
+    parts). `grasp`: how the gripper holds it ("body": fingers across the whole object; "rim":
+    one finger either side of a wall, for bowls too wide to span); None: not graspable."""
+
     name: str
     kind: Kind
-    parts: tuple[Part, ...]
     rgba: Rgba
     mass_kg: float
     half_extents_mm: tuple[float, float, float]
     description: str = ""
+    grasp: Grasp | None = None
+    shape: Shape = "box"
     inner_half_mm: tuple[float, float] | None = None
     floor_top_mm: float = 0.0
     round_inner: bool = False
+    rim_radius_mm: float = 0.0
+    wall_mm: float = 0.0
+    stand_in: bool = False
     tags: tuple[str, ...] = field(default_factory=tuple)
+
+    @property
+    def asset(self) -> str:
+        """The converted LIBERO model this entry is drawn and simulated with."""
+        return self.name
+
+    @property
+    def graspable(self) -> bool:
+        return self.grasp is not None
+
+    @property
+    def is_receiver(self) -> bool:
+        return self.inner_half_mm is not None
 
     @property
     def height_mm(self) -> float:
@@ -50,49 +67,73 @@ class CatalogEntry:
 
     @property
     def width_mm(self) -> float:
-        """The width along y: what the fingers close on at yaw 0."""
+        """The width along y: what the fingers close on at yaw 0 (a rim grasp closes on a wall)."""
         return 2.0 * self.half_extents_mm[1]
 
 
-def _box_object(name: str, x: float, y: float, h: float, mass: float, rgba: Rgba, desc: str) -> CatalogEntry:
-    return CatalogEntry(name, "object", (Part("box", (x / 2, y / 2, h / 2), (0, 0, h / 2)),), rgba, mass, (x / 2, y / 2, h / 2), desc)
+@dataclass(frozen=True)
+class _Known:
+    """What the catalog knows of a model beyond its model.json."""
+
+    description: str
+    rgba: Rgba
+    grasp: Grasp | None = None
+    shape: Shape = "box"
+    inner_half_mm: tuple[float, float] | None = None
+    floor_top_mm: float = 0.0
+    round_inner: bool = False
+    rim_radius_mm: float = 0.0
+    wall_mm: float = 0.0
 
 
-def _can(name: str, d: float, h: float, mass: float, rgba: Rgba, desc: str) -> CatalogEntry:
-    return CatalogEntry(name, "object", (Part("cylinder", (d / 2, h / 2), (0, 0, h / 2)),), rgba, mass, (d / 2, d / 2, h / 2), desc)
+# Receiver regions measured from each model's collision boxes (x, y extents of the free space
+# between the walls; the top of the floor boxes); for rim grasps, the radius of the upper wall
+# boxes' centres about their mean and their thickness. Colours: the dominant colour of the look.
+_KNOWN: dict[str, _Known] = {
+    "alphabet_soup": _Known("a can of alphabet soup with a red and white label", (0.80, 0.25, 0.20, 1), "body", "round"),
+    "bbq_sauce": _Known("a bottle of bbq sauce with a brown label", (0.40, 0.20, 0.10, 1), "body"),
+    "butter": _Known("a box of butter, blue and white", (0.85, 0.85, 0.90, 1), "body"),
+    "chocolate_pudding": _Known("a box of chocolate pudding, brown", (0.45, 0.28, 0.18, 1), "body"),
+    "cookies": _Known("a box of cookies, blue and red", (0.25, 0.35, 0.70, 1), "body"),
+    "cream_cheese": _Known("a box of cream cheese, blue and white", (0.55, 0.70, 0.90, 1), "body"),
+    "ketchup": _Known("a bottle of ketchup, red", (0.80, 0.10, 0.10, 1), "body"),
+    "milk": _Known("a carton of milk, white and blue", (0.92, 0.92, 0.95, 1), "body"),
+    "orange_juice": _Known("a carton of orange juice, orange", (0.95, 0.60, 0.15, 1), "body"),
+    "salad_dressing": _Known("a bottle of salad dressing, green label", (0.35, 0.60, 0.25, 1), "body"),
+    "tomato_sauce": _Known("a can of tomato sauce with a red label", (0.75, 0.20, 0.15, 1), "body", "round"),
+    "wine_bottle": _Known("a dark wine bottle", (0.15, 0.20, 0.12, 1), "body", "round"),
+    "ramekin": _Known("a white porcelain ramekin", (0.93, 0.92, 0.88, 1), "rim", "round", (33.0, 33.0), 7.0, True, 38.1, 5.2),
+    "porcelain_mug": _Known("a white porcelain mug", (0.93, 0.93, 0.93, 1), "rim", "round", rim_radius_mm=41.0, wall_mm=4.9),
+    "red_coffee_mug": _Known("a red coffee mug", (0.75, 0.12, 0.12, 1), "rim", "round", rim_radius_mm=33.1, wall_mm=6.9),
+    "white_yellow_mug": _Known("a white and yellow mug", (0.95, 0.90, 0.55, 1), "rim", "round", rim_radius_mm=42.5,
+                               wall_mm=8.2),
+    "black_bowl": _Known("a black bowl", (0.08, 0.08, 0.08, 1), "rim", "round", (38.0, 38.0), 3.0, True, 46.9, 2.6),
+    "red_bowl": _Known("a red bowl", (0.75, 0.15, 0.12, 1), "rim", "round", (28.0, 28.0), 4.0, True, 35.6, 1.9),
+    "white_bowl": _Known("a white bowl", (0.93, 0.93, 0.93, 1), "rim", "round", (28.0, 28.0), 4.0, True, 35.6, 1.9),
+    "plate": _Known("a white plate", (0.95, 0.95, 0.95, 1), None, "round", (58.0, 58.0), 18.9, True),
+    "basket": _Known("a woven basket", (0.70, 0.55, 0.35, 1), None, "box", (60.0, 57.0), 17.7),
+    "wooden_tray": _Known("a wooden tray", (0.60, 0.42, 0.25, 1), None, "box", (131.0, 76.0), 9.0),
+    "wine_rack": _Known("a wooden wine rack", (0.45, 0.28, 0.15, 1)),
+    "wooden_cabinet": _Known("a wooden cabinet with three drawers", (0.40, 0.26, 0.15, 1)),
+    "flat_stove": _Known("a flat electric stove with a knob", (0.25, 0.25, 0.27, 1)),
+}
 
 
-def _tray(name: str, ix: float, iy: float, wall_h: float, t: float, rgba: Rgba, desc: str) -> CatalogEntry:
-    floor = 6.0
-    parts = [Part("box", (ix / 2 + t, iy / 2 + t, floor / 2), (0, 0, floor / 2))]
-    zc = floor + wall_h / 2
-    parts += [Part("box", (ix / 2 + t, t / 2, wall_h / 2), (0, s * (iy / 2 + t / 2), zc)) for s in (1, -1)]
-    parts += [Part("box", (t / 2, iy / 2, wall_h / 2), (s * (ix / 2 + t / 2), 0, zc)) for s in (1, -1)]
-    half = (ix / 2 + t, iy / 2 + t, (floor + wall_h) / 2)
-    return CatalogEntry(name, "receiver", tuple(parts), rgba, 2.0, half, desc, (ix / 2, iy / 2), floor)
+def _entry(name: str) -> CatalogEntry:
+    m = get_model(name)
+    k = _KNOWN.get(name) or _Known(m.description, (0.7, 0.7, 0.7, 1.0), "body" if m.kind == "object" else None)
+    kind: Kind = "fixture" if m.kind == "fixture" else ("object" if m.kind == "object" else "receiver")
+    half = (m.size_mm[0] / 2, m.size_mm[1] / 2, m.size_mm[2] / 2)
+    return CatalogEntry(name, kind, k.rgba, m.mass_kg, half, k.description, k.grasp, k.shape, k.inner_half_mm,
+                        k.floor_top_mm, k.round_inner, k.rim_radius_mm, k.wall_mm, m.stand_in)
 
 
-def _round(name: str, inner_d: float, wall_h: float, t: float, floor: float, rgba: Rgba, desc: str, n: int = 12) -> CatalogEntry:
-    r_in = inner_d / 2
-    seg = 2 * (r_in + t) * math.tan(math.pi / n) + 2.0  # chord of the ring, slightly overlapping
-    parts = [Part("cylinder", (r_in + t, floor / 2), (0, 0, floor / 2))]
-    for k in range(n):
-        a = 2 * math.pi * k / n
-        rc = r_in + t / 2
-        parts.append(Part("box", (t / 2, seg / 2, wall_h / 2), (rc * math.cos(a), rc * math.sin(a), floor + wall_h / 2), math.degrees(a)))
-    half = (r_in + t, r_in + t, (floor + wall_h) / 2)
-    return CatalogEntry(name, "receiver", tuple(parts), rgba, 1.5, half, desc, (r_in, r_in), floor, round_inner=True)
+@cache
+def _catalog() -> dict[str, CatalogEntry]:
+    return {n: _entry(n) for n in model_names()}
 
 
-CATALOG: dict[str, CatalogEntry] = {}
-
-
-def register(entry: CatalogEntry) -> CatalogEntry:
-    """Add an entry to the catalog (names are unique)."""
-    if entry.name in CATALOG:
-        raise ValueError(f"catalog entry {entry.name!r} already registered")
-    CATALOG[entry.name] = entry
-    return entry
+CATALOG: dict[str, CatalogEntry] = _catalog()
 
 
 def get_entry(name: str) -> CatalogEntry:
@@ -102,27 +143,6 @@ def get_entry(name: str) -> CatalogEntry:
         raise UnknownCatalogEntry(f"unknown catalog entry {name!r}; valid: {', '.join(sorted(CATALOG))}") from None
 
 
-_MUG = CatalogEntry(
-    "mug", "object",
-    (Part("cylinder", (29.0, 40.0), (0, 0, 40.0)), Part("box", (9.0, 5.0, 25.0), (36.0, 0, 42.0))),
-    (0.15, 0.35, 0.85, 1.0), 0.25, (45.0, 29.0, 40.0), "a blue mug with a handle along +x",
-)
-for _e in (
-    _box_object("ketchup_bottle", 55, 42, 140, 0.30, (0.85, 0.08, 0.08, 1.0), "a red ketchup bottle"),
-    _box_object("cream_cheese", 75, 50, 35, 0.10, (0.70, 0.80, 0.98, 1.0), "a light blue cream cheese box"),
-    _box_object("butter", 90, 45, 30, 0.12, (0.98, 0.88, 0.30, 1.0), "a yellow butter box"),
-    _can("alphabet_soup", 54, 80, 0.30, (0.98, 0.50, 0.10, 1.0), "an orange alphabet soup can"),
-    _box_object("milk", 55, 55, 140, 0.25, (0.97, 0.97, 0.97, 1.0), "a white milk carton"),
-    _can("bbq_sauce", 50, 130, 0.30, (0.35, 0.14, 0.05, 1.0), "a dark brown bbq sauce bottle"),
-    _MUG,
-    _box_object("chocolate_pudding", 60, 42, 40, 0.10, (0.55, 0.20, 0.65, 1.0), "a purple chocolate pudding box"),
-    _can("salad_dressing", 45, 120, 0.25, (0.20, 0.70, 0.25, 1.0), "a green salad dressing bottle"),
-    _tray("basket", 200, 160, 50, 8, (0.80, 0.62, 0.35, 1.0), "a tan basket"),
-    _round("bowl", 160, 45, 6, 6, (0.45, 0.85, 0.85, 1.0), "a cyan bowl"),
-    _round("plate", 200, 12, 5, 8, (0.96, 0.78, 0.80, 1.0), "a pink plate", n=16),
-    _tray("wooden_tray", 220, 160, 30, 10, (0.50, 0.30, 0.14, 1.0), "a dark wooden tray"),
-):
-    register(_e)
-
 OBJECT_NAMES: tuple[str, ...] = tuple(n for n, e in CATALOG.items() if e.kind == "object")
-RECEIVER_NAMES: tuple[str, ...] = tuple(n for n, e in CATALOG.items() if e.kind == "receiver")
+RECEIVER_NAMES: tuple[str, ...] = tuple(n for n, e in CATALOG.items() if e.is_receiver)
+FIXTURE_NAMES: tuple[str, ...] = tuple(n for n, e in CATALOG.items() if e.kind == "fixture")

@@ -22,8 +22,9 @@ from sim.oracle import Goal, ObjectView, OracleMode, OracleScene, OracleVLM
 from sim.oracle.goal_parse import parse_goal
 from sim.oracle.noise import OracleNoise
 from sim.robot import Clock, SimRobot
+from sim.scene import build_scene
 from sim.tasks.interventions import Fired, ReplaceInstruction, make_tracker
-from sim.tasks.predicates import BodyState, PlacementCheck, check_placement
+from sim.tasks.judge import GoalCheck, judge_tree, simple_goal
 from sim.tasks.spec import TaskSpec
 from sim.world import WorldSnapshot
 
@@ -39,7 +40,7 @@ def oracle_scene(snap: WorldSnapshot) -> OracleScene:
     }
     axis = rpy_to_matrix(snap.tcp_rpy_deg)[:, 1]
     return OracleScene(objects, snap.tcp_pos_mm, (float(axis[0]), float(axis[1]), float(axis[2])),
-                       snap.gripper_gap_mm, snap.holding, snap.t_sim)
+                       snap.gripper_gap_mm, snap.holding, snap.t_sim, world=snap)
 
 
 def episode_config(config: EpisodeConfig, task: TaskSpec) -> EpisodeConfig:
@@ -51,12 +52,9 @@ def episode_config(config: EpisodeConfig, task: TaskSpec) -> EpisodeConfig:
     return config.model_copy(update={"budgets": budgets})
 
 
-def judge(snap: WorldSnapshot, goal: Goal) -> PlacementCheck:
+def judge(snap: WorldSnapshot, goal: Goal) -> GoalCheck:
     """The task's success predicate over simulator state, for the goal in force."""
-    t, r = snap.obj(goal.target), snap.obj(goal.receiver)
-    return check_placement(t.catalog, BodyState(t.position_mm, t.yaw_deg, t.speed_mm_s,
-                                                t.touches_left_pad or t.touches_right_pad),
-                           r.catalog, BodyState(r.position_mm, r.yaw_deg, r.speed_mm_s, False), goal.relation)
+    return judge_tree(snap, simple_goal(goal.target, goal.receiver, goal.relation, snap))
 
 
 class TaskEnv:
@@ -69,7 +67,8 @@ class TaskEnv:
         self.seed = seed
         self.goal = Goal(task.instruction, task.target, task.receiver, task.relation)
         self._intervention_prompt = ""
-        self.robot = SimRobot(task.layout(seed), clock=clock, depth=depth)
+        self.robot = SimRobot(build_scene(task.layout(seed), arena=task.arena, initial_joints=task.initial_joints),
+                              clock=clock, depth=depth)
         home = self.robot.state()
         self.home_pos_mm, self.home_rpy_deg = home.tool_pos_mm, home.tool_rpy_deg
 
@@ -89,8 +88,14 @@ class TaskEnv:
         return OracleVLM(lambda: oracle_scene(self.robot.snapshot()), lambda: self.goal, self.robot.segmentation,
                          noise=noise, seed=self.seed, mode=mode)
 
-    def success(self) -> PlacementCheck:
-        return judge(self.robot.snapshot(), self.goal)
+    def success(self) -> GoalCheck:
+        """The task's predicate: a LIBERO task's BDDL goal, unless an instruction change set
+        another goal; otherwise the goal in force as target/receiver/relation."""
+        tree = self.task.goal_tree
+        snap = self.robot.snapshot()
+        if tree is not None and self.goal.instruction == self.task.instruction:
+            return judge_tree(snap, tree, self.task.workspace_regions)
+        return judge(snap, self.goal)
 
     def run_episode(self, config: EpisodeConfig | None = None, *, backend: VLM | None = None,
                     progress: Callable[[str], None] | None = None, sinks: list[EventSink] | None = None,

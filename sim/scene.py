@@ -1,31 +1,35 @@
 """Scene composition with mujoco.MjSpec: table, the xArm6, catalog objects and receivers, cameras.
 
-A scene is described by placements (catalog name, instance name, x_mm, y_mm, yaw_deg) in the
-robot base frame; the table top is the z = 0 plane and the robot stands on it at the origin.
-Objects get free joints (physical grasps); receivers are static mocap bodies. Placements whose
-footprint circles (`footprint_radius_mm`) overlap are rejected with a SceneError.
+A scene is described by placements (catalog name, instance name, x_mm, y_mm, yaw_deg, and for
+things resting on something else their height and support) in the robot base frame; the table
+top is the z = 0 plane and the robot stands on it at the origin. Every item is a converted LIBERO
+model (`sim.libero_assets.add_object`): objects and receivers are free bodies with their real
+mass (a basket can be pushed and tipped), fixtures have a static base and jointed parts. Table-
+level placements whose footprint circles (`footprint_radius_mm`) overlap are rejected with a
+SceneError. The arena is LIBERO's: a wood-textured table, or for LIBERO-Object's floor scene the
+same surface drawn with LIBERO's floor tiles.
 """
 
 from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import mujoco
 import numpy as np
 
 from sim.cameras import add_cameras
-from sim.catalog import CatalogEntry, Part, get_entry
+from sim.catalog import CatalogEntry, get_entry
 from sim.errors import SceneError
+from sim.libero_assets import add_object, add_texture_material
 from sim.xarm6 import add_xarm6, set_model_options
 
 TABLE_RGBA = (0.62, 0.62, 0.65, 1.0)
 TABLE_HALF_M = (0.55, 0.65, 0.02)
 TABLE_CENTER_M = (0.30, 0.0, -0.02)
-OBJ_FRICTION = (0.9, 0.01, 0.0005)
-OBJ_SOLREF = (0.01, 1.0)
-OBJ_SOLIMP = (0.95, 0.99, 0.001, 0.5, 2.0)
+ARENA_TEXTURES = {"table": ("martin_novak_wood_table.png", 2.0), "floor": ("light-gray-floor-tile.png", 4.0)}
+"""Arena -> (LIBERO texture drawn on the work surface, repeats per metre)."""
 
 
 @dataclass(frozen=True)
@@ -37,6 +41,12 @@ class Placement:
     x_mm: float
     y_mm: float
     yaw_deg: float = 0.0
+    z_mm: float = 0.0
+    support: str | None = None  # the instance or fixture it rests on or in; None: the table
+
+    @property
+    def on_table(self) -> bool:
+        return self.support is None
 
 
 @dataclass(frozen=True)
@@ -45,9 +55,9 @@ class SceneItem:
     entry: CatalogEntry
     body_id: int
     geom_ids: tuple[int, ...]
-    qpos_adr: int  # free-joint qpos address, -1 for receivers
+    qpos_adr: int  # free-joint qpos address, -1 for fixtures
     qvel_adr: int
-    mocap_id: int  # -1 for objects
+    mocap_id: int  # -1 unless a mocap body (none today: receivers are free bodies)
 
 
 @dataclass
@@ -58,6 +68,8 @@ class Scene:
     placements: tuple[Placement, ...]
     items: dict[str, SceneItem]
     table_geom: int
+    arena: str = "table"
+    initial_joints: dict[str, float] = field(default_factory=dict)  # fixture joints at the start (LIBERO's :init)
 
     def item(self, name: str) -> SceneItem:
         from sim.errors import UnknownObject
@@ -69,53 +81,59 @@ class Scene:
 
 
 def footprint_radius_mm(entry: CatalogEntry) -> float:
-    """The radius of a circle around the item's footprint on the table: exact for cylinders and
-    round receivers, the circumscribed circle of the half extents otherwise (conservative)."""
+    """The radius of a circle around the item's footprint on the table: the larger half extent
+    for round things, the circumscribed circle of the half extents otherwise (conservative)."""
     hx, hy, _ = entry.half_extents_mm
-    if entry.round_inner or (len(entry.parts) == 1 and entry.parts[0].shape == "cylinder"):
+    if entry.shape == "round":
         return max(hx, hy)
     return math.hypot(hx, hy)
 
 
+def footprint_gap_mm(a: Placement, b: Placement) -> float:
+    """The gap between two placements' footprints on the table (< 0: they overlap by that much):
+    turned rectangles of the half extents, or circles for two round things (separating axes)."""
+    ea, eb = get_entry(a.catalog), get_entry(b.catalog)
+    if ea.shape == "round" and eb.shape == "round":
+        return math.hypot(a.x_mm - b.x_mm, a.y_mm - b.y_mm) - footprint_radius_mm(ea) - footprint_radius_mm(eb)
+    if ea.shape == "round" or eb.shape == "round":  # a circle and a turned rectangle
+        (rp, re), (bp, be) = ((a, ea), (b, eb)) if ea.shape == "round" else ((b, eb), (a, ea))
+        c, s = math.cos(math.radians(bp.yaw_deg)), math.sin(math.radians(bp.yaw_deg))
+        dx, dy = rp.x_mm - bp.x_mm, rp.y_mm - bp.y_mm
+        lx, ly = c * dx + s * dy, -s * dx + c * dy
+        hx, hy = be.half_extents_mm[0], be.half_extents_mm[1]
+        qx, qy = max(abs(lx) - hx, 0.0), max(abs(ly) - hy, 0.0)
+        outside = math.hypot(qx, qy) if (qx > 0 or qy > 0) else -min(hx - abs(lx), hy - abs(ly))
+        return outside - footprint_radius_mm(re)
+    d = np.array([b.x_mm - a.x_mm, b.y_mm - a.y_mm])
+    boxes = []
+    for p, e in ((a, ea), (b, eb)):
+        c, s = math.cos(math.radians(p.yaw_deg)), math.sin(math.radians(p.yaw_deg))
+        boxes.append((np.array([[c, s], [-s, c]]), np.array(e.half_extents_mm[:2])))
+    gap = -math.inf
+    for axes, _ in boxes:
+        for axis in axes:
+            reach = sum(float(np.sum(np.abs(ax @ axis) * half)) for ax, half in boxes)
+            gap = max(gap, abs(float(d @ axis)) - reach)
+    return gap
+
+
 def check_overlaps(placements: Sequence[Placement]) -> None:
-    """Raise SceneError naming the first two placements whose footprint circles overlap."""
-    circles = [(p, footprint_radius_mm(get_entry(p.catalog))) for p in placements]
-    for i, (a, ra) in enumerate(circles):
-        for b, rb in circles[i + 1:]:
-            gap = math.hypot(a.x_mm - b.x_mm, a.y_mm - b.y_mm) - ra - rb
+    """Raise SceneError naming the first two table-level placements whose footprints overlap
+    (what rests on something else overlaps its support by design)."""
+    table = [p for p in placements if p.on_table]
+    for i, a in enumerate(table):
+        for b in table[i + 1:]:
+            gap = footprint_gap_mm(a, b)
             if gap < 0.0:
                 raise SceneError(
                     f"placements {a.name!r} ({a.catalog} at {a.x_mm:.0f}, {a.y_mm:.0f} mm) and {b.name!r} "
-                    f"({b.catalog} at {b.x_mm:.0f}, {b.y_mm:.0f} mm) overlap: their footprint circles "
-                    f"(r {ra:.0f} and {rb:.0f} mm) intersect by {-gap:.0f} mm")
+                    f"({b.catalog} at {b.x_mm:.0f}, {b.y_mm:.0f} mm) overlap: their footprints "
+                    f"intersect by {-gap:.0f} mm")
 
 
-def _yaw_quat(yaw_deg: float) -> list[float]:
-    h = math.radians(yaw_deg) / 2
-    return [math.cos(h), 0.0, 0.0, math.sin(h)]
-
-
-def _part_volume(p: Part) -> float:
-    if p.shape == "box":
-        return 8.0 * p.half_mm[0] * p.half_mm[1] * p.half_mm[2]
-    return 2.0 * math.pi * p.half_mm[0] ** 2 * p.half_mm[1]
-
-
-def _add_parts(body: mujoco.MjsBody, inst: str, entry: CatalogEntry, free: bool) -> None:
-    total = sum(_part_volume(p) for p in entry.parts)
-    for k, p in enumerate(entry.parts):
-        shape = mujoco.mjtGeom.mjGEOM_BOX if p.shape == "box" else mujoco.mjtGeom.mjGEOM_CYLINDER
-        size = [v / 1000.0 for v in p.half_mm] + [0.0] * (3 - len(p.half_mm))
-        geom = body.add_geom(
-            name=f"{inst}/{k}", type=shape, size=size, pos=[v / 1000.0 for v in p.pos_mm], quat=_yaw_quat(p.yaw_deg),
-            rgba=list(p.rgba or entry.rgba), condim=4, friction=list(OBJ_FRICTION), solref=list(OBJ_SOLREF),
-            solimp=list(OBJ_SOLIMP), contype=1, conaffinity=1,
-        )
-        if free:
-            geom.mass = entry.mass_kg * _part_volume(p) / total
-
-
-def _add_environment(spec: mujoco.MjSpec) -> None:
+def _add_environment(spec: mujoco.MjSpec, arena: str) -> None:
+    if arena not in ARENA_TEXTURES:
+        raise SceneError(f"unknown arena {arena!r}; valid: {', '.join(ARENA_TEXTURES)}")
     spec.visual.quality.shadowsize = 0
     spec.visual.headlight.ambient = [0.35, 0.35, 0.35]
     spec.visual.headlight.diffuse = [0.45, 0.45, 0.45]
@@ -137,12 +155,15 @@ def _add_environment(spec: mujoco.MjSpec) -> None:
                         pos=pos, rgba=[0.4, 0.4, 0.42, 1], contype=0, conaffinity=0)
 
 
-def build_spec(placements: list[Placement] | tuple[Placement, ...]) -> mujoco.MjSpec:
-    """The scene's MjSpec (not compiled), for callers that want to add fixtures of their own."""
+def build_spec(placements: Sequence[Placement], arena: str = "table") -> mujoco.MjSpec:
+    """The scene's MjSpec (not compiled), for callers that want to add things of their own."""
     spec = mujoco.MjSpec()
     spec.modelname = "motormind_scene"
     set_model_options(spec)
-    _add_environment(spec)
+    _add_environment(spec, arena)
+    texture, repeat = ARENA_TEXTURES[arena]
+    spec.geom("table").material = add_texture_material(spec, texture, texrepeat=(repeat, repeat))
+    spec.geom("table").rgba = [1.0, 1.0, 1.0, 1.0]
     add_xarm6(spec)
     add_cameras(spec)
     seen: set[str] = set()
@@ -151,29 +172,42 @@ def build_spec(placements: list[Placement] | tuple[Placement, ...]) -> mujoco.Mj
             raise SceneError(f"duplicate instance name {p.name!r}")
         seen.add(p.name)
         entry = get_entry(p.catalog)
-        pos = [p.x_mm / 1000.0, p.y_mm / 1000.0, 0.0005 if entry.kind == "object" else 0.0]
-        is_obj = entry.kind == "object"
-        body = spec.worldbody.add_body(name=p.name, pos=pos, quat=_yaw_quat(p.yaw_deg), mocap=not is_obj)
-        if is_obj:
-            body.add_freejoint(name=f"{p.name}/free")
-        _add_parts(body, p.name, entry, free=is_obj)
+        lift = 0.0005 if entry.kind != "fixture" else 0.0  # free bodies start just above what they rest on
+        add_object(spec, entry.asset, p.name, (p.x_mm / 1000.0, p.y_mm / 1000.0, p.z_mm / 1000.0 + lift), p.yaw_deg)
     return spec
 
 
-def build_scene(placements: Sequence[Placement | tuple[str, str, float, float, float]]) -> Scene:
-    """Compile a scene from placements (Placement objects or plain 5-tuples). Raises SceneError
-    for duplicate names or overlapping footprints."""
+def subtree_bodies(model: mujoco.MjModel, root: int) -> list[int]:
+    """`root` and every body below it (a fixture's drawers and knob)."""
+    out = [root]
+    for b in range(root + 1, model.nbody):
+        parent = int(model.body_parentid[b])
+        if parent in out:
+            out.append(b)
+    return out
+
+
+def build_scene(placements: Sequence[Placement | tuple[str, str, float, float, float]], arena: str = "table",
+                initial_joints: dict[str, float] | None = None) -> Scene:
+    """Compile a scene from placements (Placement objects or plain 5-tuples), fixture joints at
+    `initial_joints` (`<instance>/<joint>`: m or rad) when it starts. Raises SceneError for
+    duplicate names, overlapping footprints or an unknown joint."""
     pl = tuple(p if isinstance(p, Placement) else Placement(*p) for p in placements)
     check_overlaps(pl)
-    model = build_spec(pl).compile()
+    model = build_spec(pl, arena).compile()
     items: dict[str, SceneItem] = {}
     for p in pl:
         entry = get_entry(p.catalog)
         bid = model.body(p.name).id
-        geoms = tuple(int(g) for g in np.nonzero(model.geom_bodyid == bid)[0])
-        if entry.kind == "object":
+        geoms = tuple(int(g) for g in np.nonzero(np.isin(model.geom_bodyid, subtree_bodies(model, bid)))[0])
+        if entry.kind != "fixture":
             jid = model.joint(f"{p.name}/free").id
             items[p.name] = SceneItem(p.name, entry, bid, geoms, int(model.jnt_qposadr[jid]), int(model.jnt_dofadr[jid]), -1)
         else:
-            items[p.name] = SceneItem(p.name, entry, bid, geoms, -1, -1, int(model.body_mocapid[bid]))
-    return Scene(model=model, placements=pl, items=items, table_geom=model.geom("table").id)
+            items[p.name] = SceneItem(p.name, entry, bid, geoms, -1, -1, -1)
+    joints = dict(initial_joints or {})
+    for name in joints:
+        if mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, name) < 0:
+            raise SceneError(f"initial joint {name!r} is not in the scene")
+    return Scene(model=model, placements=pl, items=items, table_geom=model.geom("table").id, arena=arena,
+                 initial_joints=joints)

@@ -7,7 +7,7 @@ is an immutable copy, safe to read from any thread. Units: mm, degrees, seconds,
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import TYPE_CHECKING
 
 import mujoco
@@ -16,6 +16,9 @@ import numpy as np
 from harness.geometry import matrix_to_rpy
 from harness.state import Vec3
 from sim.catalog import Kind
+
+if TYPE_CHECKING:
+    from sim.tasks.predicates import BodyState, RegionBox
 
 if TYPE_CHECKING:
     from sim.armsim import ArmSim
@@ -45,6 +48,18 @@ class ObjectState:
         return self.speed_mm_s < 5.0
 
     @property
+    def touching_robot(self) -> bool:
+        """Any part of the arm or gripper touches it (what "released" rules out)."""
+        return "robot" in self.contacts or self.touches_left_pad or self.touches_right_pad
+
+    def body(self) -> BodyState:
+        """What the predicates read of it."""
+        from sim.tasks.predicates import BodyState
+
+        return BodyState(self.position_mm, self.quat_wxyz, self.half_extents_mm[2], self.speed_mm_s,
+                         self.touching_robot, self.contacts)
+
+    @property
     def upright(self) -> bool:
         w, x, y, z = self.quat_wxyz
         return 1.0 - 2.0 * (x * x + y * y) > math.cos(math.radians(20.0))
@@ -58,6 +73,8 @@ class WorldSnapshot:
     tcp_rpy_deg: Vec3
     gripper_gap_mm: float
     holding: str | None  # ground truth: the object both pads touch (privileged; the Robot reports a measurement)
+    regions: dict[str, RegionBox] = field(default_factory=dict)  # LIBERO names: `<instance>_<site>`
+    joints: dict[str, float] = field(default_factory=dict)  # fixture joints `<instance>/<joint>`: m or rad
 
     def obj(self, name: str) -> ObjectState:
         try:
@@ -104,23 +121,62 @@ def build_snapshot(sim: ArmSim) -> WorldSnapshot:
         )
     pos, mat = sim.tcp()
     rpy = matrix_to_rpy(mat)
+    regions, joints = _regions(sim), _fixture_joints(sim)
     return WorldSnapshot(
         t_sim=float(d.time), objects=objects, tcp_pos_mm=(float(pos[0] * 1000), float(pos[1] * 1000), float(pos[2] * 1000)),
         tcp_rpy_deg=(rpy[0], rpy[1], rpy[2]), gripper_gap_mm=sim.gap_m() * 1000.0, holding=sim.held_by_contact(),
+        regions=regions, joints=joints,
     )
+
+
+def _regions(sim: ArmSim) -> dict[str, RegionBox]:
+    """Every box site `<instance>/<site>` of a scene item, as a region named as LIBERO names it."""
+    from sim.tasks.predicates import RegionBox
+
+    m, d = sim.model, sim.data
+    out: dict[str, RegionBox] = {}
+    for k in range(m.nsite):
+        name = m.site(k).name
+        inst, _, site = name.partition("/")
+        if not site or inst not in sim.scene.items or int(m.site_type[k]) != int(mujoco.mjtGeom.mjGEOM_BOX):
+            continue
+        c = d.site_xpos[k] * 1000.0
+        rot = d.site_xmat[k].reshape(3, 3)
+        out[f"{inst}_{site}"] = RegionBox(f"{inst}_{site}", (float(c[0]), float(c[1]), float(c[2])),
+                                          tuple(tuple(float(v) for v in row) for row in rot),
+                                          tuple(float(v) * 1000.0 for v in m.site_size[k]),  # type: ignore[arg-type]
+                                          owner=inst)
+    return out
+
+
+def _fixture_joints(sim: ArmSim) -> dict[str, float]:
+    m, d = sim.model, sim.data
+    out: dict[str, float] = {}
+    for name, item in sim.scene.items.items():
+        if item.entry.kind != "fixture":
+            continue
+        for j in range(m.njnt):
+            jn = m.joint(j).name
+            if jn.startswith(name + "/"):
+                out[jn] = float(d.qpos[m.jnt_qposadr[j]])
+    return out
 
 
 def set_object_pose(sim: ArmSim, name: str, x_mm: float, y_mm: float, z_mm: float | None = None,
                     yaw_deg: float | None = None) -> None:
-    """Teleport a scene item (objects: at rest, on the table unless z is given; receivers: mocap)."""
+    """Teleport a scene item (at rest, on the table unless z is given). Fixtures stay where they are."""
     item = sim.scene.item(name)
+    if item.entry.kind == "fixture":
+        from sim.errors import SceneError
+
+        raise SceneError(f"{name!r} is a fixture ({item.entry.name}) and cannot be moved")
     d, m = sim.data, sim.model
     if yaw_deg is None:
         quat = d.xquat[item.body_id].copy()
     else:
         h = math.radians(yaw_deg) / 2
         quat = np.array([math.cos(h), 0.0, 0.0, math.sin(h)])
-    z = (z_mm / 1000.0) if z_mm is not None else (0.0005 if item.entry.kind == "object" else 0.0)
+    z = (z_mm / 1000.0) if z_mm is not None else 0.0005
     pos = np.array([x_mm / 1000.0, y_mm / 1000.0, z])
     if item.mocap_id >= 0:
         d.mocap_pos[item.mocap_id] = pos

@@ -31,7 +31,7 @@ from harness.roles.inputs import ExecutorInput, LocatorInput, MemoryInput, Monit
 from harness.vlm.jsonparse import JSONExtractionError, extract_json_object
 from harness.vlm.protocol import T, VLMRequest, VLMResult
 from sim.cameras import FIXED_CAMERAS
-from sim.catalog import get_entry
+from sim.catalog import CatalogEntry, get_entry
 from sim.oracle import perception, roles
 from sim.oracle.noise import NoiseSource, OracleNoise
 from sim.oracle.policy import pick, place
@@ -145,15 +145,21 @@ class OracleVLM:
         """The Executor from the request's inputs only; the goal says which object the
         instruction names (its catalog size is prior knowledge), never where it is."""
         g = self._goal()
-        obj = get_entry(g.target)
+        obj = self._entry(g.target)
         expects = inputs.subgoal.expects_holding
         if expects is False:
             segment = self._segment
             assert segment is not None
             located = dict(self._located.get(g.receiver, {}))
-            return perception.place(inputs, obj, get_entry(g.receiver), g.relation,
+            return perception.place(inputs, obj, self._entry(g.receiver), g.relation,
                                     looks_over=lambda: perception.still_there(segment, g.receiver, located))
         return perception.pick(inputs, obj)
+
+    def _entry(self, name: str) -> CatalogEntry:
+        """What the instruction's words name: the catalog model of a scene instance
+        (`akita_black_bowl_1` is a black bowl), as a person knows what a ketchup bottle is."""
+        objects = self._scene().objects
+        return objects[name].entry if name in objects else get_entry(name)
 
     def _approach_target(self, scene: OracleScene, g: Goal) -> str:
         with self._lock:
@@ -161,7 +167,7 @@ class OracleVLM:
                 self._approach = None
                 return g.target
             if self._approach is None:
-                distractors = [n for n, o in scene.objects.items() if o.entry.kind == "object" and n != g.target]
+                distractors = [n for n, o in scene.objects.items() if o.entry.graspable and n != g.target]
                 wrong = distractors and self._rng.happens(self.noise.wrong_target)
                 self._approach = self._rng.choice(distractors) if wrong else g.target
                 if wrong:
@@ -198,13 +204,13 @@ class OracleVLM:
         check = scene.placement(g.target, g.receiver, g.relation)
         human = g.target.replace("_", " ")
         if sub is None or sub.expects_holding is None:
-            return {"success": check.success, "reason": f"the {human} is {check.explain()}", "confidence": 1.0}
+            return {"success": check.success, "reason": f"the {human}: {check.explain()}", "confidence": 1.0}
         if sub.expects_holding:
             held = scene.holding == g.target
             ok = held and scene.obj(g.target).pos_mm[2] > 20.0
             reason = "held and lifted" if ok else ("held but not lifted" if held else "not held")
             return {"success": ok, "reason": f"the {human} is {reason}", "confidence": 1.0}
-        return {"success": check.success, "reason": f"the {human} is {check.explain()}", "confidence": 1.0}
+        return {"success": check.success, "reason": f"the {human}: {check.explain()}", "confidence": 1.0}
 
     def _motion(self, request: VLMRequest[Any]) -> dict[str, Any]:
         inputs = _inputs(request, MonitorInput)
@@ -229,7 +235,7 @@ class OracleVLM:
             return roles.locate_boxes(self._segment, target, list(inputs.cameras))
         scene = self._scene()
         def is_object(name: str) -> bool:
-            return name in scene.objects and scene.obj(name).entry.kind == "object"
+            return name in scene.objects and scene.obj(name).entry.graspable
 
         confused = self._confusion(target, scene) if is_object(target) else None
         answer = perception.perceive_boxes(self._segment, target, list(inputs.cameras), self._rng, confused,
@@ -244,7 +250,7 @@ class OracleVLM:
         target in every view (None when it sees the right one). Drawn for each Locator call: an
         attempt asks once at its start (and again only after a Monitor alert), and its verdict may
         be measured without a Verifier call, so no attempt boundary of the oracle's own is needed."""
-        distractors = sorted(n for n, o in scene.objects.items() if o.entry.kind == "object" and n != target)
+        distractors = sorted(n for n, o in scene.objects.items() if o.entry.graspable and n != target)
         if not distractors or not self._rng.happens(self.noise.wrong_target):
             return None
         self._count("wrong_target")

@@ -22,7 +22,9 @@ from typing import Any
 
 import numpy as np
 
+from harness.geometry import rpy_to_matrix
 from harness.roles.inputs import ExecutorInput, TargetView
+from sim.oracle import skills
 from sim.catalog import CatalogEntry
 from sim.oracle.noise import NoiseSource
 from sim.oracle.policy import MAX_MOVE_MM, MIN_GRASP_Z_MM, PAD_ABOVE_TCP_MM, Z_TOL_MM, Proposal, _moves
@@ -112,8 +114,14 @@ def grasp_height_mm(obj: CatalogEntry, bottom_mm: float) -> float:
     return max(bottom_mm + h - 30.0 - PAD_ABOVE_TCP_MM, bottom_mm + h / 2 - PAD_ABOVE_TCP_MM, MIN_GRASP_Z_MM)
 
 
+RIM_PAD_DEPTH_MM = 22.0  # a rim grasp's pads reach this far below the rim (sim.oracle.skills.rim_grasp)
+
+
 def hang_mm(obj: CatalogEntry) -> float:
-    """How far the held object's bottom hangs below the tool point, for a grasp made as above."""
+    """How far the held object's bottom hangs below the tool point, for a grasp made as above
+    (`pick`) or by the rim (`rim_pick`)."""
+    if obj.grasp == "rim":
+        return obj.height_mm - RIM_PAD_DEPTH_MM + skills.PAD_BELOW_TCP_MM
     return grasp_height_mm(obj, 0.0)
 
 
@@ -140,12 +148,69 @@ def _not_located(inputs: ExecutorInput) -> Proposal:
             "command": {"actions": [{"type": "home"}]}, "expect": "the arm out of the views"}
 
 
+def rim_offset(inputs: ExecutorInput, obj: CatalogEntry) -> tuple[float, float]:
+    """Where the tool holds a rim-gripped vessel, from its centre (mm, xy): the rim point along
+    the fingers' axis, on the side facing +x (+y when the axis runs along y). One fixed rule, so
+    that carrying it, the Executor knows the vessel's centre is the tool minus this offset."""
+    axis = rpy_to_matrix(inputs.robot.tool_rpy_deg)[:, 1]
+    n = max(1e-9, float(math.hypot(axis[0], axis[1])))
+    ux, uy = axis[0] / n, axis[1] / n
+    if ux < -1e-3 or (abs(ux) <= 1e-3 and uy < 0):
+        ux, uy = -ux, -uy
+    return ux * obj.rim_radius_mm, uy * obj.rim_radius_mm
+
+
+def rim_pick(inputs: ExecutorInput, obj: CatalogEntry, t: TargetView) -> Proposal:
+    """A vessel too wide for the fingers (bowls, the ramekin, mugs), held by its wall: one finger
+    inside, one outside (the geometry of `sim.oracle.skills.rim_grasp`). First cycle: open to the
+    wall plus 32 mm, rise clear, travel over the rim point nearest the tool along the fingers'
+    axis from the estimated centre; next: descend until the pads' bottom is 22 mm below the rim,
+    close, lift. The rim's radius, height and wall are the catalog's (prior knowledge)."""
+    assert t.position_mm is not None and t.offset_mm is not None
+    r = inputs.robot
+    tx, ty, tz = r.tool_pos_mm
+    bottom = resting_bottom_mm(obj, t)
+    rim_top = bottom + obj.height_mm
+    cx, cy = tx + t.offset_mm[0], ty + t.offset_mm[1]
+    ox, oy = rim_offset(inputs, obj)
+    px, py = cx + ox, cy + oy
+    width = min(skills.MAX_OPEN_MM, obj.wall_mm + 32.0)
+    dx, dy = px - tx, py - ty
+    clear_z = max(TRAVEL_Z_MM, rim_top + skills.TRAVEL_CLEAR_MM)
+    if math.hypot(dx, dy) > XY_TOL_MM or r.gripper_width_mm < width - 3.0:
+        actions: list[dict[str, Any]] = [{"type": "gripper", "state": "open", "width_mm": round(width, 1)}]
+        if tz < clear_z - Z_TOL_MM:
+            actions += _moves((0, 0, clear_z - tz))
+        actions += _moves((dx, dy, 0.0))
+        return {"assessment": f"the {words(obj.name)} is too wide to span; moving over its rim, "
+                              f"{obj.rim_radius_mm:.0f} mm from the estimated centre", "done": False,
+                "command": {"actions": actions}, "expect": "one finger over the inside of the wall, one outside"}
+    gz = rim_top - RIM_PAD_DEPTH_MM + skills.PAD_BELOW_TCP_MM
+    actions = _moves((0, 0, gz - tz)) if abs(gz - tz) > Z_TOL_MM else []
+    actions += [{"type": "gripper", "state": "close"}] + _moves((0, 0, 100.0))
+    return {"assessment": f"over the rim of the {words(obj.name)}; descending onto its wall, closing, lifting",
+            "done": False, "command": {"actions": actions}, "expect": "the vessel held by its rim, lifted"}
+
+
+def split_moves(actions: list[dict[str, Any]], limit_mm: float = MAX_MOVE_MM) -> list[dict[str, Any]]:
+    """Moves longer than the controller's per-move limit, as several shorter ones."""
+    out: list[dict[str, Any]] = []
+    for a in actions:
+        if a["type"] == "move" and a["distance_mm"] > limit_mm:
+            n = math.ceil(a["distance_mm"] / limit_mm)
+            out += [a | {"distance_mm": round(a["distance_mm"] / n, 1)} for _ in range(n)]
+        else:
+            out.append(a)
+    return out
+
+
 def pick(inputs: ExecutorInput, obj: CatalogEntry) -> Proposal:
     """Approach the estimate, descend to the catalog grasp height, close; lift once held."""
     r, t = inputs.robot, inputs.target
     tx, ty, tz = r.tool_pos_mm
     label = words(obj.name)
-    near = _located(t) and t is not None and t.offset_mm is not None and math.hypot(*t.offset_mm[:2]) < HELD_XY_MM
+    held_xy = max(HELD_XY_MM, obj.rim_radius_mm + 20.0) if obj.grasp == "rim" else HELD_XY_MM
+    near = _located(t) and t is not None and t.offset_mm is not None and math.hypot(*t.offset_mm[:2]) < held_xy
     if r.holding:
         if _located(t) and not near:
             return {"assessment": f"holding something, but the {label} is located away from the gripper; "
@@ -170,6 +235,8 @@ def pick(inputs: ExecutorInput, obj: CatalogEntry) -> Proposal:
     if not _located(t):
         return _not_located(inputs)
     assert t is not None and t.offset_mm is not None
+    if obj.grasp == "rim":
+        return rim_pick(inputs, obj, t)
     dx, dy, _ = t.offset_mm
     dist = math.hypot(dx, dy)
     actions: list[dict[str, Any]] = []
@@ -220,6 +287,9 @@ def place(inputs: ExecutorInput, obj: CatalogEntry, receiver: CatalogEntry, rela
         return _not_located(inputs)
     assert t is not None and t.offset_mm is not None and t.position_mm is not None
     dx, dy, _ = t.offset_mm
+    if obj.grasp == "rim":  # the vessel's centre, not the tool, goes over the receiver
+        ox, oy = rim_offset(inputs, obj)
+        dx, dy = dx + ox, dy + oy
     if math.hypot(dx, dy) > XY_TOL_MM * 1.5:
         actions = _moves((0, 0, carry_z - tz)) if tz < carry_z - Z_TOL_MM else []
         actions += _moves((dx, dy, 0.0))

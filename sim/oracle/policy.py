@@ -44,7 +44,7 @@ def grasp_z(obj: ObjectView) -> float:
 
 def _yaw_correction(scene: OracleScene, obj: ObjectView) -> dict[str, Any] | None:
     """Rotate about the vertical so the fingers close across the object's narrow side (boxes only)."""
-    if obj.entry.parts[0].shape != "box":
+    if obj.entry.shape != "box":
         return None
     narrow = (-math.sin(math.radians(obj.yaw_deg)), math.cos(math.radians(obj.yaw_deg)))  # object's y axis
     fx, fy = scene.finger_axis[0], scene.finger_axis[1]
@@ -100,7 +100,7 @@ def place(scene: OracleScene, target: str, receiver: str, relation: Relation) ->
     tx, ty, tz = scene.tcp_mm
     check = scene.placement(target, receiver, relation)
     if scene.holding != target:
-        if check.inside and check.released:
+        if check.success:
             retreat = max(0.0, obj.top_mm + CLEAR_MM - tz)
             cmd = {"actions": _moves((0, 0, retreat))} if retreat > Z_TOL_MM else None
             return {"assessment": f"the {obj.label} is {relation} the {rec.label}", "done": True,

@@ -42,7 +42,7 @@ def motion_supervisor(scene: OracleScene, target: str, subgoal: Subgoal | None, 
     for name, o in scene.objects.items():
         if not approaching:
             break
-        if name == target or o.entry.kind != "object" or scene.holding is not None:
+        if name == target or not o.entry.graspable or scene.holding is not None:
             continue
         if math.hypot(o.pos_mm[0] - tx, o.pos_mm[1] - ty) < 15.0 and tz < o.top_mm + 40.0:
             return {"level": "stop", "category": "wrong_target",

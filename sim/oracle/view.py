@@ -5,8 +5,14 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+from typing import TYPE_CHECKING
+
 from sim.catalog import CatalogEntry
-from sim.tasks.predicates import BodyState, PlacementCheck, Relation, check_placement
+from sim.tasks.predicates import BodyState, Relation
+
+if TYPE_CHECKING:
+    from sim.tasks.judge import GoalCheck
+    from sim.world import WorldSnapshot
 
 
 @dataclass(frozen=True)
@@ -27,7 +33,9 @@ class ObjectView:
         return self.pos_mm[2] + self.entry.height_mm
 
     def body(self) -> BodyState:
-        return BodyState(self.pos_mm, self.yaw_deg, self.speed_mm_s, self.touching_gripper)
+        h = math.radians(self.yaw_deg) / 2
+        return BodyState(self.pos_mm, (math.cos(h), 0.0, 0.0, math.sin(h)), self.entry.half_extents_mm[2],
+                         self.speed_mm_s, self.touching_gripper)
 
 
 @dataclass(frozen=True)
@@ -40,13 +48,17 @@ class OracleScene:
     gap_mm: float
     holding: str | None  # the object held between both pads, if any
     t_sim: float
+    world: WorldSnapshot | None = None  # the full privileged snapshot, for the task's own judge
 
     def obj(self, name: str) -> ObjectView:
         return self.objects[name]
 
-    def placement(self, target: str, receiver: str, relation: Relation) -> PlacementCheck:
-        t, r = self.objects[target], self.objects[receiver]
-        return check_placement(t.entry.name, t.body(), r.entry.name, r.body(), relation)
+    def placement(self, target: str, receiver: str, relation: Relation) -> GoalCheck:
+        """The task's own predicate for this placement (privileged: the oracle's Verifier)."""
+        from sim.tasks.judge import judge_tree, simple_goal
+
+        assert self.world is not None, "an OracleScene built without its WorldSnapshot cannot judge placements"
+        return judge_tree(self.world, simple_goal(target, receiver, relation, self.world))
 
     def tallest_top_mm(self, exclude: tuple[str, ...] = ()) -> float:
         tops = [o.top_mm for n, o in self.objects.items() if n not in exclude]

@@ -2,6 +2,7 @@
 
 # registration order: the base suite first
 # isort: off
+from sim.tasks import libero as _libero  # noqa: F401  (registers the 30 LIBERO-PRO base tasks)
 from sim.tasks import pick_place as _pick_place  # noqa: F401  (registers the tasks)
 from sim.tasks import adaptive as _adaptive  # noqa: F401  (registers the scene- and prompt-shift tasks)
 # isort: on

@@ -6,9 +6,9 @@ to 1, 2 or 3 times (each later displacement needs its trigger to be reached agai
 ("prompt_shift"): the instruction is replaced at a physical trigger (during transport toward the
 original receiver, or during the pre-grasp approach) and the scene is kept.
 
-Stand-ins where our catalog differs from the paper's: "put the mug on the plate" for "put the
-bowl on the plate" (our bowl is a receiver), alphabet soup for orange juice. The paper's wine
-rack, stove and obstacle tasks need fixtures we do not model.
+Objects are LIBERO's (sim.catalog). Stand-in where a task still differs from the paper's table:
+alphabet soup for orange juice (issue 12 brings the paper's objects and the missing wine-rack,
+stove and obstacle tasks).
 
 Both are online suites: their episodes have a 600 s wall-clock budget (appendix F, "Episode
 setup and budget"), the base suites' 450 s.
@@ -46,31 +46,32 @@ def _target_shift(task_id: str, instruction: str, target: str, receiver: str, di
 
 
 SCENE_SHIFT_TASKS: tuple[TaskSpec, ...] = _online(
-    _receiver_shift("shift_receiver_ketchup_tray", "put the ketchup in the wooden tray", "ketchup_bottle",
+    _receiver_shift("shift_receiver_ketchup_tray", "put the ketchup in the wooden tray", "ketchup",
                     "wooden_tray", "in", ("cream_cheese",), 1, 1),
-    _receiver_shift("shift_receiver_mug_plate", "put the mug on the plate", "mug", "plate", "on", ("butter",), 1, 2),
-    _receiver_shift("shift_receiver_cream_cheese_bowl", "put the cream cheese in the bowl", "cream_cheese", "bowl",
+    _receiver_shift("shift_receiver_bowl_plate", "put the black bowl on the plate", "black_bowl", "plate", "on",
+                    ("butter",), 1, 2),
+    _receiver_shift("shift_receiver_cream_cheese_bowl", "put the cream cheese in the bowl", "cream_cheese", "black_bowl",
                     "in", ("butter",), 1, 4),
     _target_shift("shift_target_bbq_sauce_tray", "put the bbq sauce in the wooden tray", "bbq_sauce", "wooden_tray",
                   ("alphabet_soup",), 2, 5),
     _receiver_shift("shift_receiver_milk_basket", "put the milk in the basket", "milk", "basket", "in",
                     ("chocolate_pudding",), 2, 6),
     _receiver_shift("shift_receiver_chocolate_pudding_bowl", "put the chocolate pudding in the bowl",
-                    "chocolate_pudding", "bowl", "in", ("milk",), 2, 7),
+                    "chocolate_pudding", "black_bowl", "in", ("milk",), 2, 7),
     _target_shift("shift_target_salad_dressing_tray", "put the salad dressing in the wooden tray", "salad_dressing",
                   "wooden_tray", ("cream_cheese",), 3, 8),
     _target_shift("shift_target_alphabet_soup_basket", "put the alphabet soup in the basket", "alphabet_soup",
-                  "basket", ("ketchup_bottle",), 3, 9),
-    _receiver_shift("shift_receiver_butter_bowl", "put the butter in the bowl", "butter", "bowl", "in",
+                  "basket", ("ketchup",), 3, 9),
+    _receiver_shift("shift_receiver_butter_bowl", "put the butter in the bowl", "butter", "black_bowl", "in",
                     ("alphabet_soup",), 3, 10),
 )
 
 PROMPT_SHIFT_TASKS: tuple[TaskSpec, ...] = _online(
-    TaskSpec("prompt_ketchup_tray_to_plate", "put the ketchup in the wooden tray", PROMPT_SHIFT, "ketchup_bottle",
+    TaskSpec("prompt_ketchup_tray_to_plate", "put the ketchup in the wooden tray", PROMPT_SHIFT, "ketchup",
              "wooden_tray", "in", source=_SRC.format("prompt shift", 1), tags=("redirect_receiver",),
-             interventions=(InterventionSpec(transport("ketchup_bottle", toward="wooden_tray"), ReplaceInstruction(
+             interventions=(InterventionSpec(transport("ketchup", toward="wooden_tray"), ReplaceInstruction(
                  "Change of plan: put the ketchup on the plate instead of in the wooden tray.",
-                 "ketchup_bottle", "plate", "on")),),
+                 "ketchup", "plate", "on")),),
              second_receiver="plate"),
     TaskSpec("prompt_pudding_plate_to_tray", "put the chocolate pudding on the plate", PROMPT_SHIFT,
              "chocolate_pudding", "plate", "on", source=_SRC.format("prompt shift", 2), tags=("redirect_receiver",),
@@ -78,11 +79,11 @@ PROMPT_SHIFT_TASKS: tuple[TaskSpec, ...] = _online(
                  "Change of plan: put the chocolate pudding in the wooden tray instead of on the plate.",
                  "chocolate_pudding", "wooden_tray", "in")),),
              second_receiver="wooden_tray"),
-    TaskSpec("prompt_ketchup_basket_to_tray", "put the ketchup in the basket", PROMPT_SHIFT, "ketchup_bottle",
+    TaskSpec("prompt_ketchup_basket_to_tray", "put the ketchup in the basket", PROMPT_SHIFT, "ketchup",
              "basket", "in", source="modelled on " + _SRC.format("prompt shift", 1), tags=("redirect_receiver",),
-             interventions=(InterventionSpec(transport("ketchup_bottle", toward="basket"), ReplaceInstruction(
+             interventions=(InterventionSpec(transport("ketchup", toward="basket"), ReplaceInstruction(
                  "Change of plan: put the ketchup in the wooden tray instead of in the basket.",
-                 "ketchup_bottle", "wooden_tray", "in")),),
+                 "ketchup", "wooden_tray", "in")),),
              second_receiver="wooden_tray"),
     TaskSpec("prompt_bbq_sauce_to_pudding", "put the bbq sauce in the wooden tray", PROMPT_SHIFT, "bbq_sauce",
              "wooden_tray", "in", source=_SRC.format("prompt shift", 5), tags=("redirect_target",),

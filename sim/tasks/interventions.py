@@ -229,7 +229,7 @@ class InterventionTracker:
         if spot is None:
             return None
         yaw = None
-        if item.entry.kind == "object":
+        if item.entry.graspable:
             yaw = round(float(self._rng.uniform(-act.yaw_jitter_deg, act.yaw_jitter_deg)), 1) if act.yaw_jitter_deg > 0 else 0.0
         return DisplaceObject(act.name, spot[0], spot[1], yaw)
 

@@ -1,37 +1,111 @@
-"""Success predicates over simulator state: inside or on a receiver, released, at rest.
+"""Success predicates with LIBERO's meaning, over measured simulator state (never the agent's claim).
 
-They read measured simulator state only, never the agent's claims.
+LIBERO (`libero/envs/object_states`, `predicates`) defines:
+- On(a, b), b an object: b's origin is not above a's, a and b touch, and their centres are
+  within 30 mm in the horizontal plane (`check_ontop`).
+- On(a, region), a region site: a's position, in the site's frame, lies over the site's extent
+  and between the site's top - 5 mm and 100 mm above it; for a fixture's region (the cabinet's
+  top, the stove's cooking zone), a also touches that fixture (`SiteObjectState.check_ontop`).
+- In(a, region): a's position lies inside the site's box (its bottom lowered by 10 mm)
+  (`in_box`); a site has no contact test.
+MotorMind keeps these tests and adds, for every placement, that the object is released (no part
+of the gripper touches it) and at rest: a task is done when the robot has let go. "a's position"
+is the centre of a's bounding box (its origin in our frames is the bottom of its footprint; a
+centre is what LIBERO's scanned-object origins approximate), so a bottle lying across a tray's
+wall is judged by where its middle is. For a receiver without a LIBERO region (the bowls, the
+tray), "in" is the same containment test against the receiver's inner region, floor to wall top,
+plus contact with the receiver.
 """
 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Literal
 
-from sim.catalog import get_entry
+import numpy as np
+from numpy.typing import NDArray
 
 Relation = Literal["in", "on"]
 
 REST_SPEED_MM_S = 15.0
-_INSIDE_MARGIN_MM = 3.0
+ONTOP_XY_MM = 30.0  # LIBERO check_ontop: 0.03 m
+UNDER_BELOW_MM = 5.0  # LIBERO under(): total_size[2] - 0.005
+UNDER_ABOVE_MM = 100.0  # LIBERO under(): other_height = 0.10
+IN_BOX_LOWER_MM = 10.0  # LIBERO in_box(): lb[2] -= 0.01
+
+
+def quat_matrix(q: tuple[float, float, float, float]) -> NDArray[np.float64]:
+    w, x, y, z = q
+    return np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
+                     [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
+                     [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)]])
 
 
 @dataclass(frozen=True)
 class BodyState:
-    """What a predicate needs of one body (mm, degrees, mm/s)."""
+    """What a predicate needs of one body: its origin (bottom centre of its footprint, mm), its
+    orientation, half height, speed (mm/s), whether any gripper part touches it, and the names of
+    the other items ("table", "robot") it touches."""
 
     pos_mm: tuple[float, float, float]
-    yaw_deg: float
-    speed_mm_s: float
-    touching_gripper: bool
+    quat_wxyz: tuple[float, float, float, float] = (1.0, 0.0, 0.0, 0.0)
+    half_height_mm: float = 0.0
+    speed_mm_s: float = 0.0
+    touching_gripper: bool = False
+    contacts: frozenset[str] = field(default_factory=frozenset)
+
+    @property
+    def center_mm(self) -> NDArray[np.float64]:
+        return np.asarray(self.pos_mm, float) + quat_matrix(self.quat_wxyz)[:, 2] * self.half_height_mm
+
+    @property
+    def yaw_deg(self) -> float:
+        w, x, y, z = self.quat_wxyz
+        return math.degrees(math.atan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z)))
+
+
+@dataclass(frozen=True)
+class RegionBox:
+    """An oriented box region (a LIBERO site, a table region, a receiver's inside): centre (mm),
+    rotation (world from region), half sizes (mm), and the fixture or object it belongs to
+    (`owner`, None for the table's regions)."""
+
+    name: str
+    center_mm: tuple[float, float, float]
+    rotation: tuple[tuple[float, float, float], ...]
+    half_mm: tuple[float, float, float]
+    owner: str | None = None
+
+    def local(self, point_mm: NDArray[np.float64]) -> NDArray[np.float64]:
+        r = np.asarray(self.rotation, float)
+        return r.T @ (np.asarray(point_mm, float) - np.asarray(self.center_mm, float))
+
+    def contains(self, point_mm: NDArray[np.float64], lower_mm: float = IN_BOX_LOWER_MM) -> bool:
+        """LIBERO's in_box: inside the box, its bottom lowered by `lower_mm` (world z)."""
+        r = np.abs(np.asarray(self.rotation, float))
+        ext = r @ np.asarray(self.half_mm, float)  # LIBERO takes |R| @ size as the world-axis extent
+        c = np.asarray(self.center_mm, float)
+        lo, hi = c - ext, c + ext
+        lo[2] -= lower_mm
+        p = np.asarray(point_mm, float)
+        return bool(np.all(p > lo) and np.all(p < hi))
+
+    def under(self, point_mm: NDArray[np.float64]) -> bool:
+        """LIBERO's under: over the box's extent, between its top - 5 mm and 100 mm above that."""
+        d = self.local(point_mm)
+        hx, hy, hz = self.half_mm
+        return hz - UNDER_BELOW_MM < d[2] < hz + UNDER_ABOVE_MM and abs(d[0]) < hx and abs(d[1]) < hy
 
 
 @dataclass(frozen=True)
 class PlacementCheck:
+    """One placement test: where it is (`inside`: the relation holds), released, at rest, and why."""
+
     inside: bool
     released: bool
     at_rest: bool
+    detail: str = ""
 
     @property
     def success(self) -> bool:
@@ -39,40 +113,56 @@ class PlacementCheck:
 
     def explain(self) -> str:
         if self.success:
-            return "inside the receiver, released and at rest"
-        missing = [name for name, ok in (("inside the receiver", self.inside), ("released", self.released),
+            return "placed, released and at rest" + (f" ({self.detail})" if self.detail else "")
+        missing = [name for name, ok in (("placed", self.inside), ("released", self.released),
                                          ("at rest", self.at_rest)) if not ok]
-        return "not " + ", not ".join(missing)
+        return "not " + ", not ".join(missing) + (f" ({self.detail})" if self.detail else "")
 
 
-def in_receiver_frame(obj: BodyState, receiver: BodyState) -> tuple[float, float, float]:
-    """The object's position in the receiver's own frame (receiver origin at its floor centre)."""
-    dx = obj.pos_mm[0] - receiver.pos_mm[0]
-    dy = obj.pos_mm[1] - receiver.pos_mm[1]
-    c, s = math.cos(math.radians(-receiver.yaw_deg)), math.sin(math.radians(-receiver.yaw_deg))
-    return (c * dx - s * dy, s * dx + c * dy, obj.pos_mm[2] - receiver.pos_mm[2])
+def _finish(obj: BodyState, ok: bool, detail: str) -> PlacementCheck:
+    return PlacementCheck(ok, not obj.touching_gripper, obj.speed_mm_s <= REST_SPEED_MM_S, detail)
 
 
-def check_placement(obj_catalog: str, obj: BodyState, receiver_catalog: str, receiver: BodyState,
-                    relation: Relation) -> PlacementCheck:
-    """Is the object's footprint centre within the receiver's inner region, its bottom resting
-    on (not far above) the receiver floor, released by the gripper, and at rest?
+def on_object(obj: BodyState, obj_name: str, receiver: BodyState, receiver_name: str) -> PlacementCheck:
+    """LIBERO's On(obj, receiver) for an object receiver (check_ontop), released and at rest."""
+    dxy = math.dist(obj.center_mm[:2], receiver.center_mm[:2])
+    touching = receiver_name in obj.contacts
+    above = receiver.pos_mm[2] <= obj.pos_mm[2]
+    ok = touching and above and dxy < ONTOP_XY_MM
+    why = [] if ok else [w for w, bad in ((f"not touching the {receiver_name}", not touching),
+                                          ("below it", not above),
+                                          (f"centres {dxy:.0f} mm apart (LIBERO: < {ONTOP_XY_MM:.0f})",
+                                           dxy >= ONTOP_XY_MM)) if bad]
+    return _finish(obj, ok, "; ".join(why) if why else f"centres {dxy:.0f} mm apart")
 
-    `obj.pos_mm` is the object's origin, the centre of its footprint (bottom face).
-    """
-    rec = get_entry(receiver_catalog)
-    half_h = get_entry(obj_catalog).half_extents_mm[2]
-    x, y, z_bottom = in_receiver_frame(obj, receiver)
-    assert rec.inner_half_mm is not None, f"{receiver_catalog} is not a receiver"
-    ix, iy = rec.inner_half_mm
-    if rec.round_inner:
-        within = math.hypot(x, y) <= ix - _INSIDE_MARGIN_MM
-    else:
-        within = abs(x) <= ix - _INSIDE_MARGIN_MM and abs(y) <= iy - _INSIDE_MARGIN_MM
-    floor = rec.floor_top_mm
-    # "in": resting inside, bottom near the floor (it may lean on a wall: allow half its height).
-    # "on": resting on the receiver's top surface (a plate's floor is its top).
-    tolerance = max(15.0, half_h) if relation == "in" else 15.0
-    resting_height = floor - 5.0 <= z_bottom <= floor + tolerance
-    return PlacementCheck(inside=within and resting_height, released=not obj.touching_gripper,
-                          at_rest=obj.speed_mm_s <= REST_SPEED_MM_S)
+
+def on_region(obj: BodyState, region: RegionBox) -> PlacementCheck:
+    """LIBERO's On(obj, region site): over the region, just above it, touching its owner fixture."""
+    over = region.under(obj.center_mm if region.owner is not None else np.asarray(obj.pos_mm, float))
+    touching = region.owner is None or region.owner in obj.contacts
+    ok = over and touching
+    why = [w for w, bad in ((f"not over {region.name}", not over),
+                            (f"not touching the {region.owner}", not touching)) if bad]
+    return _finish(obj, ok, "; ".join(why) if why else f"over {region.name}")
+
+
+def in_region(obj: BodyState, region: RegionBox, need_contact: bool = False) -> PlacementCheck:
+    """LIBERO's In(obj, region site): the object's centre inside the region's box. With
+    `need_contact` (a receiver's own inside, not a LIBERO site), it must also touch the owner."""
+    inside = region.contains(obj.center_mm)
+    touching = not need_contact or region.owner is None or region.owner in obj.contacts
+    ok = inside and touching
+    why = [w for w, bad in ((f"centre not inside {region.name}", not inside),
+                            (f"not touching the {region.owner}", not touching)) if bad]
+    return _finish(obj, ok, "; ".join(why) if why else f"inside {region.name}")
+
+
+def receiver_inside(name: str, receiver: BodyState, inner_half_mm: tuple[float, float], floor_top_mm: float,
+                    height_mm: float) -> RegionBox:
+    """A receiver's inside as a region: its inner extent, from its floor to its top."""
+    rot = quat_matrix(receiver.quat_wxyz)
+    half_z = max(1.0, (height_mm - floor_top_mm) / 2)
+    c = np.asarray(receiver.pos_mm, float) + rot @ np.array([0.0, 0.0, floor_top_mm + half_z])
+    return RegionBox(f"the inside of the {name}", (float(c[0]), float(c[1]), float(c[2])),
+                     tuple(tuple(float(v) for v in row) for row in rot), (inner_half_mm[0], inner_half_mm[1], half_z),
+                     owner=name)

@@ -3,12 +3,18 @@
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from functools import cached_property
+from typing import TYPE_CHECKING
 
 from harness.config import Budgets
 from sim.catalog import get_entry
 from sim.tasks.intervention_spec import InterventionSpec
 from sim.tasks.layout import Placement, sample_layout
 from sim.tasks.predicates import Relation
+
+if TYPE_CHECKING:
+    from sim.bddl.mapping import GoalTree, MappedTask
+    from sim.tasks.predicates import RegionBox
 
 BASE_WALL_CLOCK_S = Budgets().wall_clock_s  # the base suites: the paper's 450 s setting
 ONLINE_WALL_CLOCK_S = 600.0  # the online (adaptive) suites: "a 600 s wall-clock budget" (appendix F)
@@ -28,6 +34,12 @@ class TaskSpec:
 
     `wall_clock_s` is the task's episode budget, used when the episode's config sets none
     (`sim.env.episode_config`): 450 s for the base suites, 600 s for the online suites.
+
+    A LIBERO task (`libero` set: the mapped BDDL problem, see sim.tasks.libero) takes its scene,
+    layout and goal from the problem: `target` and `receiver` are then instance names (or, for
+    the receiver, a region name), `items` its fixtures and objects, and success is the BDDL goal
+    (`goal_tree`) judged with LIBERO's predicates. `perturbation` records what a LIBERO-PRO
+    condition changed (None: the base condition).
     """
 
     id: str
@@ -43,20 +55,26 @@ class TaskSpec:
     second_receiver: str | None = None
     extra_targets: tuple[str, ...] = ()
     wall_clock_s: float = BASE_WALL_CLOCK_S
+    libero: MappedTask | None = field(default=None, compare=False, repr=False)
+    perturbation: dict[str, object] | None = field(default=None, compare=False)
+    looks: dict[str, object] = field(default_factory=dict, compare=False, repr=False)
+    environment: object | None = field(default=None, compare=False, repr=False)
 
     def __post_init__(self) -> None:
         if not self.wall_clock_s > 0:
             raise ValueError(f"task {self.id}: wall_clock_s must be > 0, not {self.wall_clock_s!r}")
+        if self.libero is not None:
+            return  # validated by the BDDL reader and sim.tasks.libero
         for name in self.items:
             get_entry(name)  # raises with the valid names
-        if get_entry(self.target).kind != "object":
+        if not get_entry(self.target).graspable:
             raise ValueError(f"task {self.id}: target {self.target!r} is not a graspable object")
-        if get_entry(self.receiver).kind != "receiver":
+        if not get_entry(self.receiver).is_receiver:
             raise ValueError(f"task {self.id}: receiver {self.receiver!r} is not a receiver")
-        if self.second_receiver is not None and get_entry(self.second_receiver).kind != "receiver":
+        if self.second_receiver is not None and not get_entry(self.second_receiver).is_receiver:
             raise ValueError(f"task {self.id}: second receiver {self.second_receiver!r} is not a receiver")
         for name in self.extra_targets:
-            if get_entry(name).kind != "object":
+            if not get_entry(name).graspable:
                 raise ValueError(f"task {self.id}: extra target {name!r} is not a graspable object")
         if len(set(self.items)) != len(self.items):
             raise ValueError(f"task {self.id}: an item appears twice in {self.items}")
@@ -67,12 +85,45 @@ class TaskSpec:
                                  f"which the layout does not place")
 
     @property
+    def arena(self) -> str:
+        return self.libero.arena if self.libero is not None else "table"
+
+    @property
+    def initial_joints(self) -> dict[str, float]:
+        """Fixture joints at the start (a LIBERO task's `(:init (Open ...))`)."""
+        if self.libero is None:
+            return {}
+        from sim.tasks.libero_layout import initial_joints
+
+        return initial_joints(self.libero)
+
+    @property
+    def goal_tree(self) -> GoalTree | None:
+        """The BDDL goal of a LIBERO task; None for a target/receiver/relation task."""
+        return self.libero.goal if self.libero is not None else None
+
+    @cached_property
+    def workspace_regions(self) -> dict[str, RegionBox]:
+        """A LIBERO task's table regions (for goals such as On(plate, stove_front_region))."""
+        if self.libero is None:
+            return {}
+        from sim.tasks.libero_layout import workspace_boxes
+
+        return workspace_boxes(self.libero)
+
+    @property
     def items(self) -> tuple[str, ...]:
-        """Every catalog item the layout places (instance names equal catalog names)."""
+        """Every item the layout places (instance names; they equal catalog names outside LIBERO tasks)."""
+        if self.libero is not None:
+            return tuple(i.name for i in (*self.libero.fixtures, *self.libero.objects))
         second = (self.second_receiver,) if self.second_receiver else ()
         return (self.target, self.receiver, *second, *self.extra_targets, *self.distractors)
 
     def layout(self, seed: int) -> list[Placement]:
+        if self.libero is not None:
+            from sim.tasks.libero_layout import sample_bddl_layout
+
+            return sample_bddl_layout(self.libero, seed)
         if self.second_receiver is None and not self.extra_targets:
             return sample_layout(seed, self.target, self.receiver, self.distractors)
         return sample_layout(seed, self.target, self.receiver, self.distractors,
@@ -90,4 +141,6 @@ class TaskSpec:
             "source": self.source,
             "interventions": [iv.describe() for iv in self.interventions],
             "wall_clock_s": self.wall_clock_s,
+            "goal": None if self.libero is None else self.libero.describe()["goal_text"],
+            "perturbation": self.perturbation,
         }

@@ -41,12 +41,12 @@ def test_run_with_an_openai_compatible_server(capsys: pytest.CaptureFixture[str]
 
 def test_record_then_replay_reproduces_the_episode(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     record = tmp_path / "episode.jsonl"
-    assert main(["run", "put_mug_on_plate", "--seed", "2", "--record", str(record), "--json", "--quiet"]) == 0
+    assert main(["run", "put_red_mug_on_plate", "--seed", "2", "--record", str(record), "--json", "--quiet"]) == 0
     first = _last_json(capsys)
     assert first["success"] and record.exists()
     lines = [json.loads(line) for line in record.read_text().splitlines()]
     assert {"planner", "executor", "verifier"} <= {r["role"] for r in lines}
-    assert main(["run", "put_mug_on_plate", "--seed", "2", "--backend", "replay", "--replay-from", str(record),
+    assert main(["run", "put_red_mug_on_plate", "--seed", "2", "--backend", "replay", "--replay-from", str(record),
                  "--json", "--quiet"]) == 0
     second = _last_json(capsys)
     assert second["backend"] == "replay" and second["oracle"] is True  # replayed oracle answers stay oracle answers

@@ -27,7 +27,7 @@ def test_base_suite_keeps_450_s() -> None:
 
 
 def test_an_explicit_budget_wins_and_other_settings_are_kept() -> None:
-    task = get_task("shift_receiver_mug_plate")
+    task = get_task("shift_receiver_bowl_plate")
     mine = EpisodeConfig(budgets=Budgets(wall_clock_s=30.0, replans=1), schedule="sync")
     assert episode_config(mine, task) == mine
     only_replans = EpisodeConfig.model_validate({"budgets": {"replans": 1}, "schedule": "sync"})

@@ -3,7 +3,7 @@ from web.operator_panel import launch_spec, model_choices
 
 
 def test_oracle_fields_only_for_the_oracle() -> None:
-    spec = launch_spec(task="put_mug_on_plate", seed=3, backend="oracle", clock="paused", latency_ms=276,
+    spec = launch_spec(task="put_red_mug_on_plate", seed=3, backend="oracle", clock="paused", latency_ms=276,
                        noise=" wrong_target=0.2 ", endpoint="local", model="m", ablations=["no-monitor"])
     assert spec["backend"] == {"name": "oracle", "oracle_latency_ms": 276, "oracle_noise": "wrong_target=0.2"}
     assert spec["ablations"] == ["no-monitor"] and spec["seed"] == 3
