@@ -45,10 +45,29 @@ def expand(names: list[str]) -> list[str]:
     return out
 
 
-def instruction(task_id: str) -> str:
+def check_perturb(task_ids: list[str], perturb: str) -> None:
+    """ValueError (listing what is valid) unless `perturb` applies to every task."""
+    from sim.perturb import PerturbError
+    from sim.tasks import get_task
+    from sim.tasks.perturbed import perturbed_task
+
+    for task_id in task_ids:
+        try:
+            perturbed_task(get_task(task_id), perturb)
+        except PerturbError as err:
+            raise ValueError(f"perturb {perturb!r} for task {task_id!r}: {err}") from None
+
+
+def instruction(task_id: str, perturb: str | None = None) -> str:
+    """The instruction an episode of the task starts with (under the condition `perturb`)."""
     from sim.tasks import get_task
 
-    return get_task(task_id).instruction
+    task = get_task(task_id)
+    if perturb:
+        from sim.tasks.perturbed import perturbed_task
+
+        task = perturbed_task(task, perturb)
+    return task.instruction
 
 
 def load_backends() -> None:

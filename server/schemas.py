@@ -39,6 +39,9 @@ class JobCreate(BaseModel):
     clock: Literal["paused", "realtime"] = "paused"
     ablations: list[Ablation] = Field(default=[], max_length=len(ABLATIONS))
     budgets: Budgets | None = None
+    perturb: str | None = Field(default=None, max_length=40, description=(
+        "a LIBERO-PRO condition for every task of the job, KIND[:N] with KIND one of base, lan, object, swap, "
+        "task, environment and N its 0-based variant (default 0); LIBERO tasks only"))
 
     @field_validator("seeds")
     @classmethod
@@ -61,6 +64,14 @@ class JobCreate(BaseModel):
             json.dumps(self.model_dump(mode="python"), allow_nan=False, default=str)
         except ValueError:
             raise ValueError("numbers must be finite (no NaN or Infinity)") from None
+        return self
+
+    @model_validator(mode="after")
+    def _perturb(self) -> JobCreate:
+        if self.perturb is not None:
+            from server.catalog import check_perturb
+
+            check_perturb(self.tasks, self.perturb)
         return self
 
     @model_validator(mode="after")
@@ -103,6 +114,7 @@ class JobOut(BaseModel):
     backend: dict[str, Any]
     clock: str
     ablations: list[str]
+    perturb: str | None = None
     progress: Progress
     episode_ids: list[str] = []
 

@@ -55,7 +55,7 @@ class Service:
             if existing is not None:
                 return self.job(existing.id), False
         self._check_size(len(body.tasks) * len(body.seeds))
-        episodes = [(task, seed, catalog.instruction(task)) for task in body.tasks for seed in body.seeds]
+        episodes = [(task, seed, catalog.instruction(task, body.perturb)) for task in body.tasks for seed in body.seeds]
         job, created = self.store.create_job(spec, episodes, idempotency_key, digest)
         if created:
             self.runner.wake()
@@ -120,7 +120,8 @@ class Service:
         return JobOut(id=row.id, status=row.status, created_at=row.created_at,  # type: ignore[arg-type]
                       updated_at=row.updated_at, tasks=spec.get("tasks", []), seeds=spec.get("seeds", []),
                       backend=spec.get("backend", {}), clock=spec.get("clock", "paused"),
-                      ablations=spec.get("ablations", []), progress=progress, episode_ids=episode_ids)
+                      ablations=spec.get("ablations", []), perturb=spec.get("perturb"), progress=progress,
+                      episode_ids=episode_ids)
 
     def cancel(self, job_id: str) -> JobOut:
         job = self.job(job_id)

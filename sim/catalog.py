@@ -12,12 +12,15 @@ length, y across, z up, origin at the centre of its footprint, bottom at z = 0).
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from functools import cache
-from typing import Literal
+from typing import TYPE_CHECKING, Literal
 
 from sim.errors import UnknownCatalogEntry
 from sim.libero_assets import get_model, model_names
+
+if TYPE_CHECKING:
+    from sim.libero_assets import ObjectLook
 
 Kind = Literal["object", "receiver", "fixture"]
 Grasp = Literal["body", "rim"]
@@ -47,11 +50,13 @@ class CatalogEntry:
     wall_mm: float = 0.0
     stand_in: bool = False
     tags: tuple[str, ...] = field(default_factory=tuple)
+    model: str = ""  # the converted model, when it differs from `name` (a variant)
+    look: ObjectLook | None = None  # a LIBERO-PRO variant's colour and size (sim.libero_assets.ObjectLook)
 
     @property
     def asset(self) -> str:
         """The converted LIBERO model this entry is drawn and simulated with."""
-        return self.name
+        return self.model or self.name
 
     @property
     def graspable(self) -> bool:
@@ -141,6 +146,24 @@ def get_entry(name: str) -> CatalogEntry:
         return CATALOG[name]
     except KeyError:
         raise UnknownCatalogEntry(f"unknown catalog entry {name!r}; valid: {', '.join(sorted(CATALOG))}") from None
+
+
+def variant_entry(model: str, look: ObjectLook | None) -> CatalogEntry:
+    """The entry of `model` built with `look` (a LIBERO-PRO object variant), registered under
+    `<model>@<look name>`: its lengths scaled by the look's scale (its mass kept, as the look's)."""
+    base = get_entry(model)
+    if look is None:
+        return base
+    name = f"{model}@{look.name}"
+    if name not in CATALOG:
+        k = look.scale
+        CATALOG[name] = replace(
+            base, name=name, model=base.asset, look=look,
+            half_extents_mm=tuple(v * k for v in base.half_extents_mm),  # type: ignore[arg-type]
+            inner_half_mm=None if base.inner_half_mm is None else (base.inner_half_mm[0] * k, base.inner_half_mm[1] * k),
+            floor_top_mm=base.floor_top_mm * k, rim_radius_mm=base.rim_radius_mm * k, wall_mm=base.wall_mm * k,
+            rgba=look.rgba if look.rgba is not None and look.paint else base.rgba)
+    return CATALOG[name]
 
 
 OBJECT_NAMES: tuple[str, ...] = tuple(n for n, e in CATALOG.items() if e.kind == "object")

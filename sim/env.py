@@ -67,8 +67,9 @@ class TaskEnv:
         self.seed = seed
         self.goal = Goal(task.instruction, task.target, task.receiver, task.relation)
         self._intervention_prompt = ""
-        self.robot = SimRobot(build_scene(task.layout(seed), arena=task.arena, initial_joints=task.initial_joints),
-                              clock=clock, depth=depth)
+        scene = build_scene(task.layout(seed), arena=task.arena, initial_joints=task.initial_joints,
+                            environment=task.environment)
+        self.robot = SimRobot(scene, clock=clock, depth=depth)
         home = self.robot.state()
         self.home_pos_mm, self.home_rpy_deg = home.tool_pos_mm, home.tool_rpy_deg
 
@@ -152,6 +153,7 @@ class TaskEnv:
             "episode_id": result.episode_id,
             "final_instruction": self.goal.instruction,
             "interventions": tracker.summary(),
+            "perturbation": self.task.perturbation,
         }
 
     # ---- environment side of interventions and prompt changes --------------------------

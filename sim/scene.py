@@ -155,8 +155,9 @@ def _add_environment(spec: mujoco.MjSpec, arena: str) -> None:
                         pos=pos, rgba=[0.4, 0.4, 0.42, 1], contype=0, conaffinity=0)
 
 
-def build_spec(placements: Sequence[Placement], arena: str = "table") -> mujoco.MjSpec:
-    """The scene's MjSpec (not compiled), for callers that want to add things of their own."""
+def build_spec(placements: Sequence[Placement], arena: str = "table", environment: object | None = None) -> mujoco.MjSpec:
+    """The scene's MjSpec (not compiled), for callers that want to add things of their own.
+    `environment`: a LIBERO-PRO scene variant (sim.perturb.EnvironmentVariant) restyling the arena."""
     spec = mujoco.MjSpec()
     spec.modelname = "motormind_scene"
     set_model_options(spec)
@@ -173,7 +174,13 @@ def build_spec(placements: Sequence[Placement], arena: str = "table") -> mujoco.
         seen.add(p.name)
         entry = get_entry(p.catalog)
         lift = 0.0005 if entry.kind != "fixture" else 0.0  # free bodies start just above what they rest on
-        add_object(spec, entry.asset, p.name, (p.x_mm / 1000.0, p.y_mm / 1000.0, p.z_mm / 1000.0 + lift), p.yaw_deg)
+        add_object(spec, entry.asset, p.name, (p.x_mm / 1000.0, p.y_mm / 1000.0, p.z_mm / 1000.0 + lift), p.yaw_deg,
+                   look=entry.look)
+    if environment is not None:
+        from sim.perturb import EnvironmentVariant, apply_environment
+
+        assert isinstance(environment, EnvironmentVariant)
+        apply_environment(spec, environment)
     return spec
 
 
@@ -188,13 +195,13 @@ def subtree_bodies(model: mujoco.MjModel, root: int) -> list[int]:
 
 
 def build_scene(placements: Sequence[Placement | tuple[str, str, float, float, float]], arena: str = "table",
-                initial_joints: dict[str, float] | None = None) -> Scene:
+                initial_joints: dict[str, float] | None = None, environment: object | None = None) -> Scene:
     """Compile a scene from placements (Placement objects or plain 5-tuples), fixture joints at
     `initial_joints` (`<instance>/<joint>`: m or rad) when it starts. Raises SceneError for
     duplicate names, overlapping footprints or an unknown joint."""
     pl = tuple(p if isinstance(p, Placement) else Placement(*p) for p in placements)
     check_overlaps(pl)
-    model = build_spec(pl, arena).compile()
+    model = build_spec(pl, arena, environment).compile()
     items: dict[str, SceneItem] = {}
     for p in pl:
         entry = get_entry(p.catalog)

@@ -31,6 +31,9 @@ def add_run_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--seed", type=int, default=0, help="layout seed (default 0)")
     p.add_argument("--json", action="store_true", help="print one JSON summary object as the last line")
     p.add_argument("--quiet", action="store_true", help="no per-cycle progress lines")
+    p.add_argument("--perturb", metavar="KIND[:N]", default=None,
+                   help="a LIBERO-PRO condition (LIBERO tasks): base, lan, object, swap, task or environment, "
+                        "N the 0-based variant (default 0); `motormind tasks --perturbations TASK` lists them")
     b = p.add_argument_group("backend")
     b.add_argument("--backend", default="oracle", choices=backend_names(),
                    help="'oracle' reads privileged simulator state (test/demo, not a VLM); 'openai' any "
@@ -79,6 +82,14 @@ def cmd_run(args: argparse.Namespace) -> int:
     if args.seed < 0:
         raise CLIError("--seed must be a non-negative integer")
     task = get_task(args.task)
+    if args.perturb:
+        from sim.perturb import PerturbError
+        from sim.tasks.perturbed import perturbed_task
+
+        try:
+            task = perturbed_task(task, args.perturb)
+        except PerturbError as err:
+            raise CLIError(f"--perturb {args.perturb}: {err}") from None
     try:
         spec = BackendSpec(name=args.backend, base_url=args.base_url, model=args.model,
                            role_models=_role_models(args.role_model), image_max_side=args.image_max_side,
@@ -98,6 +109,8 @@ def cmd_run(args: argparse.Namespace) -> int:
     progress = None if args.quiet else (lambda line: print(line, file=out, flush=True))
     if progress:
         progress(f"task {task.id} seed {args.seed}: {task.instruction!r} with backend {spec.label()}")
+        if task.perturbation is not None:
+            progress(f"condition {task.perturbation['perturb']}: {task.perturbation['description']}")
     with TaskEnv(task, seed=args.seed, clock=args.clock) as env:
         summary = env.run_episode(config, backend=spec.build(env), progress=progress)
     summary["backend_label"] = spec.label()

@@ -173,6 +173,7 @@ class JobRunner:
         job = self.store.get_job(ep.job_id)
         spec = dict(job.spec if job else {})
         worker_spec = {"episode_id": ep.id, "task": ep.task, "seed": ep.seed, "clock": spec.get("clock", "paused"),
+                       "perturb": spec.get("perturb"),
                        "backend": spec.get("backend") or {"name": "oracle"},
                        "data_dir": self.data_dir,
                        "config": {"ablations": list(spec.get("ablations") or []), "budgets": spec.get("budgets") or {}}}

@@ -115,9 +115,13 @@ def run_worker(spec: dict[str, Any], out: Connection, cmd: Connection) -> None:
         from harness.config import EpisodeConfig
         from sim.env import TaskEnv
         from sim.tasks import get_task
+        from sim.tasks.perturbed import perturbed_task
 
         config = EpisodeConfig.model_validate(spec.get("config") or {})
-        with TaskEnv(get_task(spec["task"]), seed=int(spec["seed"]), clock=spec.get("clock", "paused")) as env:
+        task = get_task(spec["task"])
+        if spec.get("perturb"):
+            task = perturbed_task(task, spec["perturb"])
+        with TaskEnv(task, seed=int(spec["seed"]), clock=spec.get("clock", "paused")) as env:
             summary = env.run_episode(config, backend=make_backend(spec.get("backend") or {}, env, spec["data_dir"],
                                                                    spec.get("endpoint")), sinks=[sink],
                                       operator=operator, frame_sink=frame_sink, episode_id=spec["episode_id"])

@@ -66,12 +66,15 @@ def model_sites(model: str) -> dict[str, tuple[tuple[float, ...], tuple[tuple[fl
 def site_box(placement: Placement, site: str, joints: dict[str, float] | None = None) -> RegionBox:
     """A fixture's or receiver's site in the base frame, for the item placed at `placement`, its
     slide joints at `joints` (`<instance>/<joint>`; zero where absent)."""
-    sites = model_sites(placement.catalog)
+    entry = get_entry(placement.catalog)
+    sites = model_sites(entry.asset)
     if site not in sites:
         raise SceneError(f"{placement.catalog} has no site {site!r}; sites: {', '.join(sorted(sites)) or 'none'}")
     p, r, half = sites[site]
+    k = entry.look.scale if entry.look is not None else 1.0  # a LIBERO-PRO size variant scales its sites
+    half = (half[0] * k, half[1] * k, half[2] * k)
     rz = _rz(placement.yaw_deg)
-    local = np.asarray(p) + _joint_shift(placement.catalog, site, joints or {}, placement.name)
+    local = (np.asarray(p) + _joint_shift(entry.asset, site, joints or {}, placement.name)) * k
     c = np.array([placement.x_mm, placement.y_mm, placement.z_mm]) + rz @ local
     rot = rz @ np.asarray(r)
     return RegionBox(f"{placement.name}_{site}", (float(c[0]), float(c[1]), float(c[2])),
@@ -137,7 +140,8 @@ class _Sampler:
     def run(self) -> list[Placement]:
         pending = list(self.task.placements)
         # fixtures, then what stands on the table, then what rests on something placed before it
-        pending.sort(key=lambda p: (self.models[p.instance] not in ("wooden_cabinet", "flat_stove", "wine_rack"),
+        pending.sort(key=lambda p: (get_entry(self.models[p.instance]).kind != "fixture" and
+                                    get_entry(self.models[p.instance]).asset != "wine_rack",
                                     p.where_kind != "workspace_region"))
         for _ in range(len(pending) + 1):
             waiting = []
@@ -213,8 +217,8 @@ class _Sampler:
             dz = world_extent_z(box)
             z = box.center_mm[2] - dz if p.relation == "in" else box.center_mm[2] + dz
             x, y = box.center_mm[0], box.center_mm[1]
-        elif support.catalog in SURFACE_SITES:
-            box = site_box(support, SURFACE_SITES[support.catalog])
+        elif get_entry(support.catalog).asset in SURFACE_SITES:
+            box = site_box(support, SURFACE_SITES[get_entry(support.catalog).asset])
             x, y, z = box.center_mm[0], box.center_mm[1], box.center_mm[2] + world_extent_z(box)
         else:
             x, y = support.x_mm, support.y_mm
