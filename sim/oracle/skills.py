@@ -8,16 +8,12 @@ them into the harness's RobotSteps (what tests/sim/test_fixture_skills.py execut
 arm); `action_dicts` into the action JSON vocabulary the Executor proposes (moves split per base
 axis, interleaved in short chunks so a diagonal move stays close to its line).
 
-Conventions shared by every recipe: the tool points straight down; `ToolPose.finger_axis` is the
-fingers' closing axis (the tool's y) in the base frame; the finger pads span from 5 mm below the
-tool point to 31 mm above it (their centre 13 mm above); the housing starts 87 mm above the tool
-point; the fingers open to 86 mm. Grasps hold by friction (and by the pads pushing on a handle).
-
-Known limit: the drawer recipes work for the cabinet's TOP drawer only. LIBERO stacks the three
-handles exactly above one another, 73 mm apart; a finger behind a lower drawer's bar (it reaches
-92 mm up) is also behind the bar above and drags that drawer out too, and the housing (45 mm
-either side of the tool point along the closing axis) cannot pass under the upper bar. Lower
-drawers need a tilted tool (fingers leaning towards the robot) and a diagonal approach.
+Conventions: `ToolPose.finger_axis` is the fingers' closing axis (the tool's y) in the base
+frame; the finger pads span from 5 mm below the tool point to 31 mm above it (their centre 13 mm
+above); the housing starts 87 mm above the tool point; the fingers open to 86 mm. Every recipe
+starts and ends with the tool pointing straight down; the drawer recipes tilt it by 40 deg in
+between (see the note before `open_drawer`). Grasps hold by friction (and by the pads pushing on
+a handle).
 """
 
 from __future__ import annotations
@@ -44,10 +40,11 @@ TRAVEL_CLEAR_MM = 60.0  # tool point this far above what it approaches while tra
 MOVE_SPEED_MM_S = 80.0
 SLOW_MM_S = 40.0
 TURN_SPEED_DEG_S = 30.0
-AXIS_CHUNK_MM = 20.0
-HOOK_CLEARANCE_MM = 4.0  # the hooking pad comes down this far beyond the handle bar
-FINGER_THICK_MM = 20.0  # pad (8 mm) and the link outside it (12 mm), along the closing axis
-HOUSING_MARGIN_MM = 6.0  # the housing stays this far above what is over a handle
+AXIS_CHUNK_MM = 10.0  # a tilted slide into a drawer's hook still works as a 10 mm staircase (not as 20 mm)
+HOOK_CLEARANCE_MM = 4.0  # the closing push starts with the pads this far from the handle bar
+DRAWER_HOOK_WIDTH_MM = 30.0  # finger gap while hooking a handle (wider, the outer pad meets the table at the bottom drawer)
+DRAWER_HOOK_H_MM = 10.0  # where on the inner pad (height above the tool point) the bar's top edge sits
+DRAWER_INSERT_MM = 80.0  # the tilted hand slides this far along its axis into the hook
 
 
 @dataclass(frozen=True)
@@ -146,80 +143,112 @@ def _retreat(up_mm: float, back: np.ndarray | None = None, width_mm: float = MAX
 
 
 # ---------------------------------------------------------------- drawers
+#
+# LIBERO's cabinet stacks its three handles exactly above one another, 73 mm apart, and the
+# fingers reach 92 mm up from the tool point: with the tool straight down, a finger behind a lower
+# drawer's bar is also behind the bar above (and drags that drawer out too), and the housing (87 mm
+# up, 45 mm either side along the closing axis) cannot pass under the upper bar. So both drawer
+# recipes tilt the tool by DRAWER_TILT_DEG about the horizontal axis across the pull, its tip
+# towards the cabinet: everything above the pads leans back towards the robot, clear of the bars
+# above. Worked out in the pull plane (along the pull, z) and proven on all three drawers.
 
 
-def hook_handle(handle_mm: VecLike, pull_dir: VecLike, tool: ToolPose, bar_depth_mm: float = 16.0,
-                clear_above_mm: float | None = None) -> list[Step]:
-    """Put one finger behind a drawer's handle bar, from above, the fingers wide open.
-
-    The fingers open fully (86 mm) with their closing axis along `pull_dir`; the inner finger
-    (the one on the cabinet's side) comes down into the gap between the bar and the drawer front,
-    its pad 4 mm beyond the bar, so a move along `pull_dir` drags the bar with that pad and a move
-    against it pushes the drawer front with the finger's outer face. The housing (87 mm above
-    the tool point, 45 mm either side along the closing axis) then hangs over the robot's side of
-    the handle.
-
-    Assumes: `handle_mm` is the bar's centre (within ~4 mm along `pull_dir`, ~15 mm across it);
-    the bar runs horizontally across `pull_dir` (the drawer's opening direction, horizontal,
-    pointing out of the cabinet) and is `bar_depth_mm` deep along it; the gap between the bar and
-    the drawer front is at least 28 mm (pad 8 mm and link 12 mm thick; the converted cabinet
-    leaves 30 mm) and the posts leave 22 mm along the bar; `clear_above_mm` is the top of
-    anything over the handle on the robot's side of the drawer front (the handle of the drawer
-    above; None for the top drawer): the housing stays 6 mm above it, and the pads reach down
-    over the bar as far as that allows."""
-    h = _v(handle_mm)
+def _tilt_frame(pull_dir: VecLike, tilt_deg: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """For a tool tilted by `tilt_deg` with its tip towards the cabinet (against `pull_dir`):
+    the pull unit u, the tilt axis k (base frame, right-hand rule), and in the pull plane
+    (s = towards the cabinet, z) the hand's across-axis c and up-the-tool axis up; plus the tool
+    axis a (towards the tip) in the base frame."""
     u = _flat_unit(pull_dir)
-    xy = h + u * (MAX_OPEN_MM / 2 - bar_depth_mm / 2 - HOOK_CLEARANCE_MM)
-    z = h[2] - PAD_CENTRE_ABOVE_TCP_MM
-    if clear_above_mm is not None:
-        z = max(z, clear_above_mm + HOUSING_MARGIN_MM - HOUSING_ABOVE_TCP_MM)
-    target = np.array([xy[0], xy[1], z])
-    steps, _ = _approach(tool, target, max(h[2], clear_above_mm or h[2]) + TRAVEL_CLEAR_MM, u, MAX_OPEN_MM)
+    phi = math.radians(tilt_deg)
+    k = np.cross([0.0, 0.0, 1.0], u)
+    c = np.array([math.cos(phi), math.sin(phi)])
+    up = np.array([-math.sin(phi), math.cos(phi)])
+    a = -u * math.sin(phi) + np.array([0.0, 0.0, -math.cos(phi)])
+    return u, k, c, up, a
+
+
+def _tilted_approach(tool: ToolPose, target: np.ndarray, closing_dir: np.ndarray, k: np.ndarray, tilt_deg: float,
+                     clear_z_mm: float, width_mm: float) -> list[Step]:
+    """Set the fingers, rise to `clear_z_mm`, travel over `target`, turn the closing axis onto
+    `closing_dir`, tilt about `k` and go straight down to it (turning over the target keeps the
+    arm away from the base, where a turn can run into a joint limit)."""
+    steps: list[Step] = [Grip(width_mm)]
+    p = _v(tool.pos_mm).copy()
+    if p[2] < clear_z_mm:
+        steps.append(Move((0.0, 0.0, clear_z_mm - p[2])))
+        p[2] = clear_z_mm
+    steps.append(Move((float(target[0] - p[0]), float(target[1] - p[1]), 0.0)))
+    yaw = yaw_to_align(tool.finger_axis, closing_dir)
+    if abs(yaw) > 0.5:
+        steps.append(Rotate((0.0, 0.0, 1.0), yaw))
+    steps.append(Rotate(_tup(k), tilt_deg))
+    steps.append(Move((0.0, 0.0, float(target[2] - p[2])), SLOW_MM_S))
     return steps
 
 
-def open_drawer(handle_mm: VecLike, pull_dir: VecLike, tool: ToolPose, pull_mm: float = 152.0,
-                bar_depth_mm: float = 16.0, clear_above_mm: float | None = None) -> list[Step]:
-    """Hook the handle (see `hook_handle`), pull it `pull_mm` along `pull_dir` (LIBERO counts a
-    drawer open beyond 140 mm; its slide stops at 160; the pad starts 4 mm off the bar, so the
-    drawer comes out by `pull_mm` - 4), rise off it.
+def open_drawer(handle_mm: VecLike, pull_dir: VecLike, tool: ToolPose, pull_mm: float = 152.0, bar_depth_mm: float = 16.0,
+                bar_height_mm: float = 16.0, tilt_deg: float = 40.0) -> list[Step]:
+    """Open a drawer by hooking one finger behind its handle bar and pulling along `pull_dir`.
 
-    Assumes the drawer slides along `pull_dir` (LIBERO's cabinet: the model's -y)."""
-    u = _flat_unit(pull_dir)
-    steps = hook_handle(handle_mm, u, tool, bar_depth_mm, clear_above_mm)
-    steps.append(Move(_tup(u * (pull_mm + HOOK_CLEARANCE_MM)), SLOW_MM_S))
-    steps.append(Move((0.0, 0.0, TRAVEL_CLEAR_MM)))
+    The fingers open to 30 mm with their closing axis along `pull_dir`; the tool tilts (see the
+    note above) and comes down on the robot's side of the handle to a pre-pose 80 mm back along
+    its axis, then slides along its axis (down and towards the cabinet) until the inner pad's face
+    is 2 mm beyond the bar's top edge; it pulls `pull_mm` + 2 along `pull_dir` (LIBERO counts a
+    drawer open beyond 140 mm; its slide stops at 160), slides back out along its axis,
+    straightens and rises.
+
+    Assumes: `handle_mm` is the bar's centre (within ~3 mm along `pull_dir` and in height, ~15 mm
+    along the bar); the bar runs horizontally across `pull_dir` (the drawer's opening direction,
+    horizontal, out of the cabinet), `bar_depth_mm` deep and `bar_height_mm` high; the gap
+    between the bar and the drawer front is at least 28 mm (the converted cabinet leaves 30); the
+    posts leave 22 mm along the bar for the finger. Placement (measured): cabinet drawers facing
+    the robot at 560-700 mm ahead and 150-250 mm to a side all work; straight ahead (|y| < ~100
+    mm) the tilted tool lines up with the forearm at the bottom drawer (joint 5 at 0, the wrist
+    singularity) and the arm cannot straighten it there."""
+    u, k, c, up, a = _tilt_frame(pull_dir, tilt_deg)
+    h = _v(handle_mm)
+    width = DRAWER_HOOK_WIDTH_MM
+    # the inner pad's face (c = width / 2) at height 10 mm above the tool point: 2 mm beyond the bar, 1 mm over its top
+    q = np.array([bar_depth_mm / 2 + 2.0, bar_height_mm / 2 + 1.2])
+    t = q - (width / 2) * c - DRAWER_HOOK_H_MM * up
+    tcp = h - u * t[0]
+    tcp[2] = h[2] + t[1]
+    pre = tcp - a * DRAWER_INSERT_MM
+    steps = _tilted_approach(tool, pre, u, k, tilt_deg, h[2] + 150.0, width)
+    steps.append(Move(_tup(a * DRAWER_INSERT_MM), SLOW_MM_S))
+    steps.append(Move(_tup(u * (pull_mm + 2.0)), SLOW_MM_S))
+    steps.append(Move(_tup(-a * DRAWER_INSERT_MM), SLOW_MM_S))
+    # straighten before rising: low and tilted, the arm is near its wrist singularity (joint 5 at 0)
+    steps += [Rotate(_tup(k), -tilt_deg), Move((0.0, 0.0, TRAVEL_CLEAR_MM))]
     return steps
 
 
 def close_drawer(handle_mm: VecLike, pull_dir: VecLike, opening_mm: float, tool: ToolPose, overshoot_mm: float = 3.0,
-                 bar_depth_mm: float = 16.0, clear_above_mm: float | None = None) -> list[Step]:
+                 bar_depth_mm: float = 16.0, tilt_deg: float = 40.0) -> list[Step]:
     """Push a drawer that is `opening_mm` out back in by its handle bar with the closed fingers,
     from the robot's side, until it is `overshoot_mm` past its zero (LIBERO counts it closed only
     past zero, qpos > 0; LIBERO's cabinet stops each drawer at +1.7 mm, against its shelf), then
-    rise off it.
+    back off 10 mm, rise and straighten.
 
     The fingers close fully first (at their stop they cannot be pushed in, unlike an open finger,
-    which the 15 N grip actuator lets yield), their closing axis across `pull_dir` (so the whole
-    hand stays within 11 mm of the bar on the robot's side below the housing, and the housing
-    reaches 30 mm either side along `pull_dir`), the pads' side faces 4 mm out from the bar.
+    which the 15 N grip actuator lets yield), their closing axis across `pull_dir`; the tool tilts
+    (see the note above) and comes straight down with the pads' lowest front corner 4 mm out from
+    the bar at the bar's mid-height.
+
     Assumes `handle_mm` is the bar's present centre (within ~3 mm along `pull_dir`: an estimate
-    that far towards the robot leaves the drawer that far short of closed), `pull_dir` the
-    drawer's opening direction, and (as `hook_handle`) `clear_above_mm` the top of anything over
-    the handle on the robot's side. Works for the top and the middle drawer of LIBERO's cabinet;
-    for the bottom one, the housing meets the top drawer's handle in the last 15 mm."""
-    u = _flat_unit(pull_dir)
+    that far towards the robot leaves the drawer that far short of closed; ~5 mm in height),
+    `pull_dir` the drawer's opening direction, and nothing but the open drawer on the robot's side
+    of the handle."""
+    u, k, c, up, _ = _tilt_frame(pull_dir, tilt_deg)
     h = _v(handle_mm)
+    q = np.array([-(bar_depth_mm / 2 + HOOK_CLEARANCE_MM), 0.0])
+    t = q - PAD_HALF_WIDTH_MM * c + PAD_BELOW_TCP_MM * up  # the corner (c = 11, h = -5) at q
+    tcp = h - u * t[0]
+    tcp[2] = h[2] + t[1]
     across = np.array([-u[1], u[0], 0.0])
-    xy = h + u * (bar_depth_mm / 2 + HOOK_CLEARANCE_MM + PAD_HALF_WIDTH_MM)
-    z = h[2] - PAD_CENTRE_ABOVE_TCP_MM
-    if clear_above_mm is not None:
-        z = max(z, clear_above_mm + HOUSING_MARGIN_MM - HOUSING_ABOVE_TCP_MM)
-    steps: list[Step] = [Grip(0.0)]
-    approach, _ = _approach(tool, np.array([xy[0], xy[1], z]), max(h[2], clear_above_mm or h[2]) + TRAVEL_CLEAR_MM, across, 0.0)
-    steps += approach[1:]
+    steps = _tilted_approach(tool, tcp, across, k, tilt_deg, h[2] + 150.0, 0.0)
     steps.append(Move(_tup(-u * (HOOK_CLEARANCE_MM + opening_mm + overshoot_mm)), SLOW_MM_S))
-    steps.append(Move((0.0, 0.0, TRAVEL_CLEAR_MM)))
+    steps += [Move(_tup(u * 10.0), SLOW_MM_S), Move((0.0, 0.0, 80.0)), Rotate(_tup(k), -tilt_deg)]
     return steps
 
 
@@ -326,8 +355,9 @@ _AXES = (("+x", "-x"), ("+y", "-y"), ("+z", "-z"))
 
 def action_dicts(steps: Sequence[Step]) -> list[dict[str, Any]]:
     """The action JSON vocabulary for a recipe: moves along base axes (a diagonal move split into
-    chunks of at most 20 mm per axis, interleaved), rotations about a base axis (the recipes only
-    turn about z), gripper widths, waits."""
+    chunks of at most `AXIS_CHUNK_MM` per axis, interleaved: the staircase strays from the line
+    by less than a chunk), rotations about the nearest base axis (exact for the recipes' turns
+    about z and, for a drawer facing along a base axis, their tilt), gripper widths, waits."""
     out: list[dict[str, Any]] = []
     for s in steps:
         if isinstance(s, Move):
@@ -336,7 +366,7 @@ def action_dicts(steps: Sequence[Step]) -> list[dict[str, Any]]:
             for _ in range(n):
                 for k in range(3):
                     v = float(d[k]) / n
-                    if abs(v) >= 0.5 / n and abs(d[k]) >= 0.5:
+                    if abs(d[k]) >= 0.5:
                         out.append({"type": "move", "axis": _AXES[k][0 if v > 0 else 1], "distance_mm": round(abs(v), 1)})
         elif isinstance(s, Rotate):
             a = _v(s.axis)

@@ -22,7 +22,10 @@ from sim.oracle import skills
 from sim.scene import Scene
 
 Placement = tuple[str, str, float, float, float]
-CABINET: Placement = ("wooden_cabinet", "cab", 600.0, 0.0, -90.0)  # drawers face the robot (-x)
+CABINET: Placement = ("wooden_cabinet", "cab", 600.0, -150.0, -90.0)  # drawers face the robot (-x)
+# Off the robot's x axis: straight ahead (|y| < ~100 mm) the tilted tool lines up with the forearm
+# at the bottom drawer (joint 5 at 0, the wrist singularity) and the arm cannot straighten it.
+CABINET_FAR: Placement = ("wooden_cabinet", "cab", 680.0, 200.0, -90.0)
 STOVE: Placement = ("flat_stove", "stove", 450.0, -150.0, 0.0)  # knob nearest the robot
 
 
@@ -61,17 +64,13 @@ def _run(arm: ArmSim, recipe: list[skills.Step]) -> list[ActionOutcome]:
     return outs
 
 
-LOWER_DRAWER = ("the finger behind a lower drawer's bar also hooks the bar above it (LIBERO's handles are stacked "
-                "and the finger reaches 92 mm up), and the housing cannot pass under the upper bar: tool-down "
-                "recipes reach the top drawer only")
-
-
-@pytest.mark.parametrize("level", ["top", pytest.param("middle", marks=pytest.mark.xfail(strict=True, reason=LOWER_DRAWER))])
-def test_open_and_close_a_drawer_by_its_handle(level: str) -> None:
-    """Hook the handle with one finger, pull the drawer past LIBERO's open threshold, push it
-    back past its closed one; the other drawers and the cabinet's base stay put, and the drawer's
-    region rides with it."""
-    arm = _arm([CABINET])
+@pytest.mark.parametrize("placement", [CABINET, CABINET_FAR], ids=["near_right", "far_left"])
+@pytest.mark.parametrize("level", fx.DRAWER_LEVELS)
+def test_open_and_close_a_drawer_by_its_handle(level: str, placement: Placement) -> None:
+    """Hook the handle with one finger (tool tilted), pull the drawer past LIBERO's open
+    threshold, push it back past its closed one; the other drawers and the cabinet's base stay
+    put, and the drawer's region rides with it."""
+    arm = _arm([placement])
     try:
         m, d = arm.model, arm.data
         base0 = d.xpos[m.body("cab").id].copy()
@@ -79,10 +78,8 @@ def test_open_and_close_a_drawer_by_its_handle(level: str) -> None:
         handle = fx.handle_position_mm(m, d, "cab", level)
         pull = fx.drawer_pull_direction(m, d, "cab", level)
         assert np.allclose(pull, (-1.0, 0.0, 0.0), atol=1e-6)
-        above = fx.DRAWER_LEVELS.index(level) - 1
-        clear = None if above < 0 else float(fx.handle_box_mm(m, d, "cab", fx.DRAWER_LEVELS[above])[1][2])
         region0, _ = fx.site_pose(m, d, f"cab/{level}_region")
-        _run(arm, skills.open_drawer(handle + (2.0, 6.0, 2.0), pull, _tool(arm), clear_above_mm=clear))  # estimate off
+        _run(arm, skills.open_drawer(handle + (2.0, 6.0, 1.5), pull, _tool(arm)))  # an estimate a few mm off
         opening = fx.drawer_opening_mm(m, d, "cab", level)
         print(f"{level} drawer opened to {opening:.1f} mm")
         assert fx.drawer_is_open(m, d, "cab", level), opening
@@ -92,41 +89,15 @@ def test_open_and_close_a_drawer_by_its_handle(level: str) -> None:
         assert np.allclose(region1 - region0, pull * opening, atol=0.5)  # the region rides with its drawer
         assert fx.in_site_region(m, d, region1, f"cab/{level}_region")
         assert not fx.in_site_region(m, d, region0 + pull * 5.0, f"cab/{level}_region")
+        assert arm.tcp()[1][2, 2] < -0.999  # the tool points down again
         handle = fx.handle_position_mm(m, d, "cab", level)
-        _run(arm, skills.close_drawer(handle + (1.0, -5.0, -2.0), pull, opening, _tool(arm), clear_above_mm=clear))
+        _run(arm, skills.close_drawer(handle + (1.0, -5.0, -2.0), pull, opening, _tool(arm)))
         closed = fx.drawer_opening_mm(m, d, "cab", level)
         print(f"{level} drawer closed to {closed:.1f} mm")
         assert fx.drawer_is_closed(m, d, "cab", level), closed
         for lv in others:
             assert abs(fx.drawer_opening_mm(m, d, "cab", lv)) < 2.0
         assert np.allclose(d.xpos[m.body("cab").id], base0)
-    finally:
-        arm.rig.close()
-
-
-@pytest.mark.parametrize("level", ["middle", pytest.param("bottom", marks=pytest.mark.xfail(
-    strict=True, reason="closing the bottom drawer, the housing meets the top drawer's handle in the last 15 mm"))])
-def test_close_a_lower_drawer_that_starts_open(level: str) -> None:
-    """A lower drawer that starts 150 mm out (LIBERO's scenes start drawers open this way) is
-    pushed in by its handle past LIBERO's closed threshold without touching the drawers above."""
-    arm = _arm([CABINET])
-    try:
-        m, d = arm.model, arm.data
-        d.qpos[m.jnt_qposadr[m.joint(fx.drawer_joint("cab", level)).id]] = -0.150  # the scene's initial state
-        mujoco.mj_forward(m, d)
-        assert fx.drawer_is_open(m, d, "cab", level)
-        above = fx.DRAWER_LEVELS[fx.DRAWER_LEVELS.index(level) - 1]
-        clear = float(fx.handle_box_mm(m, d, "cab", above)[1][2])
-        handle = fx.handle_position_mm(m, d, "cab", level)
-        pull = fx.drawer_pull_direction(m, d, "cab", level)
-        opening = fx.drawer_opening_mm(m, d, "cab", level)
-        _run(arm, skills.close_drawer(handle + (1.0, 5.0, 0.0), pull, opening, _tool(arm), clear_above_mm=clear))
-        closed = fx.drawer_opening_mm(m, d, "cab", level)
-        print(f"{level} drawer closed from {opening:.0f} to {closed:.1f} mm")
-        assert fx.drawer_is_closed(m, d, "cab", level), closed
-        for lv in fx.DRAWER_LEVELS:
-            if lv != level:
-                assert abs(fx.drawer_opening_mm(m, d, "cab", lv)) < 2.0
     finally:
         arm.rig.close()
 
@@ -246,18 +217,47 @@ def test_push_the_plate_along_the_table() -> None:
         arm.rig.close()
 
 
-def test_action_dicts_follow_the_recipe() -> None:
-    """The Executor's JSON for a recipe adds up to the same motion, per base axis."""
-    tool = skills.ToolPose((300.0, 0.0, 300.0), (0.0, -1.0, 0.0))
-    recipe = skills.open_drawer((490.0, 7.0, 180.0), (-1.0, 0.0, 0.0), tool)
-    acts = skills.action_dicts(recipe)
-    total = np.zeros(3)
-    for a in acts:
-        if a["type"] == "move":
-            k = "xyz".index(a["axis"][1])
-            total[k] += a["distance_mm"] * (1 if a["axis"][0] == "+" else -1)
-    moves = sum((np.array(s.delta_mm) for s in recipe if isinstance(s, skills.Move)), np.zeros(3))
-    assert np.allclose(total, moves, atol=1.0), (total, moves)
-    assert [a for a in acts if a["type"] == "rotate"] == [{"type": "rotate", "axis": "-z", "angle_deg": 90.0}]
-    for a in acts:
-        parse_action(a)
+def _steps_from_actions(actions: list[dict[str, object]]) -> list[skills.Step]:
+    """What the Controller makes of the Executor's action JSON (axis moves and turns, gripper widths)."""
+    out: list[skills.Step] = []
+    for a in actions:
+        act = parse_action(a)
+        if act.type == "move":
+            assert act.axis is not None
+            vec = [0.0, 0.0, 0.0]
+            vec["xyz".index(act.axis[1])] = act.distance_mm * (1.0 if act.axis[0] == "+" else -1.0)
+            out.append(skills.Move((vec[0], vec[1], vec[2]), skills.SLOW_MM_S))
+        elif act.type == "rotate":
+            assert act.axis is not None
+            vec = [0.0, 0.0, 0.0]
+            vec["xyz".index(act.axis[1])] = 1.0 if act.axis[0] == "+" else -1.0
+            out.append(skills.Rotate((vec[0], vec[1], vec[2]), act.angle_deg))
+        elif act.type == "gripper":
+            out.append(skills.Grip(0.0 if act.state == "close" else float(act.width_mm or skills.MAX_OPEN_MM)))
+        else:
+            raise AssertionError(a)
+    return out
+
+
+def test_the_executor_json_for_a_drawer_opens_it_too() -> None:
+    """The recipe as the Executor proposes it (moves along base axes only: the diagonal slide into
+    the hook becomes a staircase) still opens the bottom drawer; the JSON validates as actions."""
+    arm = _arm([CABINET])
+    try:
+        m, d = arm.model, arm.data
+        recipe = skills.open_drawer(fx.handle_position_mm(m, d, "cab", "bottom"), fx.drawer_pull_direction(m, d, "cab", "bottom"),
+                                    _tool(arm))
+        acts = skills.action_dicts(recipe)
+        assert {a["type"] for a in acts} == {"move", "rotate", "gripper"}
+        total = np.zeros(3)
+        for a in acts:
+            if a["type"] == "move":
+                total["xyz".index(a["axis"][1])] += a["distance_mm"] * (1 if a["axis"][0] == "+" else -1)
+        moves = sum((np.array(s.delta_mm) for s in recipe if isinstance(s, skills.Move)), np.zeros(3))
+        assert np.allclose(total, moves, atol=1.0), (total, moves)
+        _run(arm, _steps_from_actions(acts))
+        opening = fx.drawer_opening_mm(m, d, "cab", "bottom")
+        print(f"bottom drawer opened to {opening:.1f} mm from {len(acts)} actions")
+        assert fx.drawer_is_open(m, d, "cab", "bottom"), opening
+    finally:
+        arm.rig.close()
