@@ -45,6 +45,8 @@ HOOK_CLEARANCE_MM = 4.0  # the closing push starts with the pads this far from t
 DRAWER_HOOK_WIDTH_MM = 30.0  # finger gap while hooking a handle (wider, the outer pad meets the table at the bottom drawer)
 DRAWER_HOOK_H_MM = 10.0  # where on the inner pad (height above the tool point) the bar's top edge sits
 DRAWER_INSERT_MM = 80.0  # the tilted hand slides this far along its axis into the hook
+HOOK_BEYOND_MM = 4.0  # the inner pad comes down this far beyond the bar (towards the cabinet) ...
+HOOK_ABOVE_MM = 3.0  # ... and this far above its top edge (estimates 5 mm off either way still hook it)
 
 
 @dataclass(frozen=True)
@@ -186,18 +188,18 @@ def _tilted_approach(tool: ToolPose, target: np.ndarray, closing_dir: np.ndarray
     return steps
 
 
-def open_drawer(handle_mm: VecLike, pull_dir: VecLike, tool: ToolPose, pull_mm: float = 152.0, bar_depth_mm: float = 16.0,
+def open_drawer(handle_mm: VecLike, pull_dir: VecLike, tool: ToolPose, pull_mm: float = 156.0, bar_depth_mm: float = 16.0,
                 bar_height_mm: float = 16.0, tilt_deg: float = 40.0) -> list[Step]:
     """Open a drawer by hooking one finger behind its handle bar and pulling along `pull_dir`.
 
     The fingers open to 30 mm with their closing axis along `pull_dir`; the tool tilts (see the
     note above) and comes down on the robot's side of the handle to a pre-pose 80 mm back along
     its axis, then slides along its axis (down and towards the cabinet) until the inner pad's face
-    is 2 mm beyond the bar's top edge; it pulls `pull_mm` + 2 along `pull_dir` (LIBERO counts a
-    drawer open beyond 140 mm; its slide stops at 160), slides back out along its axis,
-    straightens and rises.
+    is 4 mm beyond the bar's top edge and 3 mm over it; it pulls `pull_mm` + 4 along `pull_dir`
+    (LIBERO counts a drawer open beyond 140 mm; its slide stops at 160; the drawer comes out
+    ~150 mm), slides back out along its axis, straightens and rises.
 
-    Assumes: `handle_mm` is the bar's centre (within ~3 mm along `pull_dir` and in height, ~15 mm
+    Assumes: `handle_mm` is the bar's centre (within ~4 mm along `pull_dir` and in height, ~15 mm
     along the bar); the bar runs horizontally across `pull_dir` (the drawer's opening direction,
     horizontal, out of the cabinet), `bar_depth_mm` deep and `bar_height_mm` high; the gap
     between the bar and the drawer front is at least 28 mm (the converted cabinet leaves 30); the
@@ -208,15 +210,15 @@ def open_drawer(handle_mm: VecLike, pull_dir: VecLike, tool: ToolPose, pull_mm: 
     u, k, c, up, a = _tilt_frame(pull_dir, tilt_deg)
     h = _v(handle_mm)
     width = DRAWER_HOOK_WIDTH_MM
-    # the inner pad's face (c = width / 2) at height 10 mm above the tool point: 2 mm beyond the bar, 1 mm over its top
-    q = np.array([bar_depth_mm / 2 + 2.0, bar_height_mm / 2 + 1.2])
+    # in the pull plane (s towards the cabinet, z): the inner pad's face (c = width / 2), 10 mm up it, at q
+    q = np.array([bar_depth_mm / 2 + HOOK_BEYOND_MM, bar_height_mm / 2 + HOOK_ABOVE_MM])
     t = q - (width / 2) * c - DRAWER_HOOK_H_MM * up
     tcp = h - u * t[0]
     tcp[2] = h[2] + t[1]
     pre = tcp - a * DRAWER_INSERT_MM
     steps = _tilted_approach(tool, pre, u, k, tilt_deg, h[2] + 150.0, width)
     steps.append(Move(_tup(a * DRAWER_INSERT_MM), SLOW_MM_S))
-    steps.append(Move(_tup(u * (pull_mm + 2.0)), SLOW_MM_S))
+    steps.append(Move(_tup(u * (pull_mm + HOOK_BEYOND_MM)), SLOW_MM_S))
     steps.append(Move(_tup(-a * DRAWER_INSERT_MM), SLOW_MM_S))
     # straighten before rising: low and tilted, the arm is near its wrist singularity (joint 5 at 0)
     steps += [Rotate(_tup(k), -tilt_deg), Move((0.0, 0.0, TRAVEL_CLEAR_MM))]
