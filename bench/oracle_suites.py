@@ -5,7 +5,10 @@ boxes segmentation renders, the Executor acts on the harness's triangulated esti
 `privileged` (the Executor reads true poses). Prints one line per task: successes, mean wall
 time and cycles, and the failure reasons; with `--why`, the last target estimates and verdicts of
 each failed episode (from its event log).
-Run: `.venv/bin/python bench/oracle_suites.py [--seeds 5] [--workers 2] [--mode perception]`.
+With `--conditions base,lan,object,swap,task,environment` (LIBERO tasks), one table per LIBERO-PRO
+condition (KIND[:N], variant 0 by default); a condition a task does not have is skipped.
+Run: `.venv/bin/python bench/oracle_suites.py [--seeds 5] [--workers 2] [--mode perception]
+[--tasks libero_object,...] [--conditions base,lan]`.
 """
 
 from __future__ import annotations
@@ -20,16 +23,23 @@ from concurrent.futures import ProcessPoolExecutor, as_completed
 from typing import Any
 
 
-def run_one(job: tuple[str, int, str, str]) -> dict[str, Any]:
-    task_id, seed, mode, noise = job
+def run_one(job: tuple[str, int, str, str, str]) -> dict[str, Any]:
+    task_id, seed, mode, noise, condition = job
     from harness.config import EpisodeConfig
     from harness.events import Event
     from sim.env import TaskEnv
     from sim.oracle.noise import OracleNoise
     from sim.tasks import get_task
+    from sim.tasks.perturbed import perturbed_task
 
     events: list[Event] = []
-    with TaskEnv(get_task(task_id), seed=seed) as env:
+    task = get_task(task_id)
+    if condition != "-":
+        try:
+            task = perturbed_task(task, condition)
+        except ValueError as err:  # PerturbError: a condition the task does not have, or a no-op
+            return {"task": task_id, "seed": seed, "condition": condition, "skipped": str(err)}
+    with TaskEnv(task, seed=seed) as env:
         summary = env.run_episode(EpisodeConfig(), backend=env.oracle(OracleNoise.parse(noise), mode=mode),  # type: ignore[arg-type]
                                   sinks=[events.append])
     why: list[str] = []
@@ -40,6 +50,7 @@ def run_one(job: tuple[str, int, str, str]) -> dict[str, Any]:
                 payload.pop("kind", None)
                 why.append(f"{e.kind} {json.dumps(payload)[:240]}")
     summary["why"] = why[-8:]
+    summary["condition"] = condition
     return summary
 
 
@@ -51,42 +62,61 @@ def main(argv: list[str] | None = None) -> None:
     p.add_argument("--workers", type=int, default=2)
     p.add_argument("--mode", choices=("perception", "privileged"), default="perception")
     p.add_argument("--noise", default="", help="oracle noise, e.g. locator_wrong_box=0.1 (default none)")
-    p.add_argument("--tasks", default="", help="comma-separated task ids (default: every registered task)")
+    p.add_argument("--tasks", default="", help="comma-separated task ids or suites (default: every registered task)")
+    p.add_argument("--conditions", default="-", help="comma-separated LIBERO-PRO conditions KIND[:N] for the LIBERO "
+                   "tasks, e.g. base,lan,object,swap,task,environment (default: the task as registered)")
     p.add_argument("--why", action="store_true", help="print the event-log tail of each failed episode")
     args = p.parse_args(argv)
-    tasks = [t.strip() for t in args.tasks.split(",") if t.strip()] or sorted(TASKS)
-    jobs = [(t, s, args.mode, args.noise) for t in tasks for s in range(args.seeds)]
+    from sim.tasks import list_tasks, suites
+
+    names = [t.strip() for t in args.tasks.split(",") if t.strip()]
+    tasks = [x for n in names for x in ([t.id for t in list_tasks(n)] if n in suites() else [n])] or sorted(TASKS)
+    conditions = [c.strip() for c in args.conditions.split(",") if c.strip()]
+    jobs = [(t, s, args.mode, args.noise, c) for c in conditions for t in tasks for s in range(args.seeds)]
     t0 = time.time()
-    results: dict[str, list[dict[str, Any]]] = defaultdict(list)
+    results: dict[tuple[str, str], list[dict[str, Any]]] = defaultdict(list)
     with ProcessPoolExecutor(max_workers=args.workers, mp_context=multiprocessing.get_context("spawn")) as pool:
         futures = [pool.submit(run_one, job) for job in jobs]
         for done, fut in enumerate(as_completed(futures), start=1):
             r = fut.result()
-            results[r["task"]].append(r)
+            if "skipped" in r:
+                print(f"[{done}/{len(jobs)}] {r['task']} {r['condition']}: skipped ({r['skipped'][:120]})", file=sys.stderr)
+                continue
+            results[(r["condition"], r["task"])].append(r)
             outcome = "success" if r["success"] else f"failure ({r['failure']})"
-            print(f"[{done}/{len(jobs)} {time.time() - t0:5.0f} s] {r['task']} seed {r['seed']}: {outcome}",
-                  file=sys.stderr, flush=True)
+            print(f"[{done}/{len(jobs)} {time.time() - t0:5.0f} s] {r['task']} {r['condition']} seed {r['seed']}: "
+                  f"{outcome}", file=sys.stderr, flush=True)
     print(f"ORACLE backend ({args.mode} mode; simulator state, not a VLM), noise {args.noise or 'none'}, "
           f"seeds 0-{args.seeds - 1} ({time.time() - t0:.0f} s, {args.workers} workers)")
-    print(f"{'task':<40} {'success':>8} {'wall s':>7} {'cycles':>7}  failures")
-    total = 0
-    for task in tasks:
-        rs = sorted(results[task], key=lambda r: r["seed"])
-        ok = sum(r["success"] for r in rs)
-        total += ok
-        fails = Counter(r["failure"] for r in rs if not r["success"])
-        seeds = ",".join(str(r["seed"]) for r in rs if not r["success"])
-        failures = ", ".join(f"{k}={v}" for k, v in sorted(fails.items())) + (f" (seeds {seeds})" if seeds else "")
-        print(f"{task:<40} {ok:>4}/{len(rs):<3} {sum(r['wall_time_s'] for r in rs) / len(rs):7.1f} "
-              f"{sum(r['cycles'] for r in rs) / len(rs):7.1f}  {failures or '-'}")
-        if args.why:
-            for r in rs:
-                if not r["success"]:
-                    print(f"  seed {r['seed']}: {r['failure']}: {r['failure_detail']}")
-                    for line in r["why"]:
-                        print(f"    {line}")
-    print(f"all tasks: {total}/{len(jobs)} ({100.0 * total / max(1, len(jobs)):.1f} %)")
+    total = ran = 0
+    for condition in conditions:
+        print(f"condition {condition if condition != '-' else 'as registered'}")
+        print(f"{'task':<40} {'success':>8} {'wall s':>7} {'cycles':>7}  failures")
+        for task in tasks:
+            rs = sorted(results[(condition, task)], key=lambda r: r["seed"])
+            ran += len(rs)
+            total += report(task, rs, args.why)
+    print(f"all tasks: {total}/{ran} ({100.0 * total / max(1, ran):.1f} %)")
 
+
+def report(task: str, rs: list[dict[str, Any]], why: bool) -> int:
+    """Print one task's line (and with `why` its failures' event tails); return its successes."""
+    if not rs:
+        print(f"{task:<40}  (condition not applicable)")
+        return 0
+    ok = sum(r["success"] for r in rs)
+    fails = Counter(r["failure"] for r in rs if not r["success"])
+    seeds = ",".join(str(r["seed"]) for r in rs if not r["success"])
+    failures = ", ".join(f"{k}={v}" for k, v in sorted(fails.items())) + (f" (seeds {seeds})" if seeds else "")
+    print(f"{task:<40} {ok:>4}/{len(rs):<3} {sum(r['wall_time_s'] for r in rs) / len(rs):7.1f} "
+          f"{sum(r['cycles'] for r in rs) / len(rs):7.1f}  {failures or '-'}")
+    if why:
+        for r in rs:
+            if not r["success"]:
+                print(f"  seed {r['seed']}: {r['failure']}: {r['failure_detail']}")
+                for line in r["why"]:
+                    print(f"    {line}")
+    return ok
 
 if __name__ == "__main__":
     main()

@@ -119,7 +119,8 @@ _KNOWN: dict[str, _Known] = {
     "basket": _Known("a woven basket", (0.70, 0.55, 0.35, 1), None, "box", (60.0, 57.0), 17.7),
     "wooden_tray": _Known("a wooden tray", (0.60, 0.42, 0.25, 1), None, "box", (131.0, 76.0), 9.0),
     "wine_rack": _Known("a wooden wine rack", (0.45, 0.28, 0.15, 1)),
-    "wooden_cabinet": _Known("a wooden cabinet with three drawers", (0.40, 0.26, 0.15, 1)),
+    "wooden_cabinet": _Known("a wooden cabinet with three drawers", (0.40, 0.26, 0.15, 1), None, "box", (100.0, 75.0),
+                             218.4),  # things go on its top (LIBERO's top_side)
     "flat_stove": _Known("a flat electric stove with a knob", (0.25, 0.25, 0.27, 1)),
 }
 
@@ -148,6 +149,23 @@ def get_entry(name: str) -> CatalogEntry:
         raise UnknownCatalogEntry(f"unknown catalog entry {name!r}; valid: {', '.join(sorted(CATALOG))}") from None
 
 
+PART_ENTRIES: dict[tuple[str, str], CatalogEntry] = {
+    # the stove's burner as a place to put things (LIBERO's cook_region: 150 x 150 mm, its top 22 mm up)
+    ("flat_stove", "burner"): CatalogEntry("flat_stove_burner", "receiver", (0.2, 0.2, 0.2, 1.0), 0.0,
+                                           (75.0, 75.0, 11.0), "the stove's burner", None, "round", (55.0, 55.0),
+                                           22.0, True),
+}
+"""Fixture parts (segmentation labels `<instance>_<part>`) that tasks put things on."""
+
+
+def part_entry(model: str, part: str) -> CatalogEntry:
+    try:
+        return PART_ENTRIES[(model, part)]
+    except KeyError:
+        known = ", ".join(f"{m} {p}" for m, p in PART_ENTRIES)
+        raise UnknownCatalogEntry(f"no catalog entry for the {part!r} of a {model}; known parts: {known}") from None
+
+
 def variant_entry(model: str, look: ObjectLook | None) -> CatalogEntry:
     """The entry of `model` built with `look` (a LIBERO-PRO object variant), registered under
     `<model>@<look name>`: its lengths scaled by the look's scale (its mass kept, as the look's)."""
@@ -167,5 +185,5 @@ def variant_entry(model: str, look: ObjectLook | None) -> CatalogEntry:
 
 
 OBJECT_NAMES: tuple[str, ...] = tuple(n for n, e in CATALOG.items() if e.kind == "object")
-RECEIVER_NAMES: tuple[str, ...] = tuple(n for n, e in CATALOG.items() if e.is_receiver)
+RECEIVER_NAMES: tuple[str, ...] = tuple(n for n, e in CATALOG.items() if e.is_receiver and e.kind != "fixture")
 FIXTURE_NAMES: tuple[str, ...] = tuple(n for n, e in CATALOG.items() if e.kind == "fixture")

@@ -31,8 +31,8 @@ from sim.world import WorldSnapshot
 SETTLE_S = 0.5
 
 
-def oracle_scene(snap: WorldSnapshot) -> OracleScene:
-    """Privileged snapshot -> the oracle's view of it."""
+def oracle_scene(snap: WorldSnapshot, judged: GoalCheck | None = None) -> OracleScene:
+    """Privileged snapshot -> the oracle's view of it (`judged`: the task's predicate on it)."""
     objects = {
         name: ObjectView(name, get_entry(o.catalog), o.position_mm, o.yaw_deg, o.speed_mm_s,
                          o.touches_left_pad or o.touches_right_pad)
@@ -40,7 +40,7 @@ def oracle_scene(snap: WorldSnapshot) -> OracleScene:
     }
     axis = rpy_to_matrix(snap.tcp_rpy_deg)[:, 1]
     return OracleScene(objects, snap.tcp_pos_mm, (float(axis[0]), float(axis[1]), float(axis[2])),
-                       snap.gripper_gap_mm, snap.holding, snap.t_sim, world=snap)
+                       snap.gripper_gap_mm, snap.holding, snap.t_sim, world=snap, judged=judged)
 
 
 def episode_config(config: EpisodeConfig, task: TaskSpec) -> EpisodeConfig:
@@ -86,14 +86,19 @@ class TaskEnv:
         """The oracle backend for this scene (seeded by the episode seed). `mode` "perception":
         its Locator sees segmentation renders and its Executor only the request's inputs;
         "privileged": its Executor reads true poses (see `sim.oracle.backend`)."""
-        return OracleVLM(lambda: oracle_scene(self.robot.snapshot()), lambda: self.goal, self.robot.segmentation,
-                         noise=noise, seed=self.seed, mode=mode)
+        def scene() -> OracleScene:
+            snap = self.robot.snapshot()
+            return oracle_scene(snap, self._judge(snap))
+
+        return OracleVLM(scene, lambda: self.goal, self.robot.segmentation, noise=noise, seed=self.seed, mode=mode)
 
     def success(self) -> GoalCheck:
         """The task's predicate: a LIBERO task's BDDL goal, unless an instruction change set
         another goal; otherwise the goal in force as target/receiver/relation."""
+        return self._judge(self.robot.snapshot())
+
+    def _judge(self, snap: WorldSnapshot) -> GoalCheck:
         tree = self.task.goal_tree
-        snap = self.robot.snapshot()
         if tree is not None and self.goal.instruction == self.task.instruction:
             return judge_tree(snap, tree, self.task.workspace_regions)
         return judge(snap, self.goal)

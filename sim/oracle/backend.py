@@ -31,7 +31,7 @@ from harness.roles.inputs import ExecutorInput, LocatorInput, MemoryInput, Monit
 from harness.vlm.jsonparse import JSONExtractionError, extract_json_object
 from harness.vlm.protocol import T, VLMRequest, VLMResult
 from sim.cameras import FIXED_CAMERAS
-from sim.catalog import CatalogEntry, get_entry
+from sim.catalog import CatalogEntry, get_entry, part_entry
 from sim.oracle import perception, roles
 from sim.oracle.noise import NoiseSource, OracleNoise
 from sim.oracle.policy import pick, place
@@ -159,7 +159,12 @@ class OracleVLM:
         """What the instruction's words name: the catalog model of a scene instance
         (`akita_black_bowl_1` is a black bowl), as a person knows what a ketchup bottle is."""
         objects = self._scene().objects
-        return objects[name].entry if name in objects else get_entry(name)
+        if name in objects:
+            return objects[name].entry
+        owner = max((n for n in objects if name.startswith(n + "_")), key=len, default=None)
+        if owner is not None:  # a fixture's part: the stove's burner
+            return part_entry(objects[owner].entry.asset, name[len(owner) + 1:])
+        return get_entry(name)
 
     def _approach_target(self, scene: OracleScene, g: Goal) -> str:
         with self._lock:

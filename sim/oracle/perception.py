@@ -24,8 +24,8 @@ import numpy as np
 
 from harness.geometry import rpy_to_matrix
 from harness.roles.inputs import ExecutorInput, TargetView
-from sim.oracle import skills
 from sim.catalog import CatalogEntry
+from sim.oracle import skills
 from sim.oracle.noise import NoiseSource
 from sim.oracle.policy import MAX_MOVE_MM, MIN_GRASP_Z_MM, PAD_ABOVE_TCP_MM, Z_TOL_MM, Proposal, _moves
 from sim.oracle.roles import Segmenter
@@ -286,6 +286,8 @@ def place(inputs: ExecutorInput, obj: CatalogEntry, receiver: CatalogEntry, rela
     if not _located(t):
         return _not_located(inputs)
     assert t is not None and t.offset_mm is not None and t.position_mm is not None
+    rec_top = max(0.0, t.position_mm[2] - receiver.height_mm / 2) + receiver.height_mm
+    carry_z = min(max(carry_z, rec_top + 40.0 + hang), MAX_CARRY_Z_MM)  # clear of a tall receiver (the cabinet)
     dx, dy, _ = t.offset_mm
     if obj.grasp == "rim":  # the vessel's centre, not the tool, goes over the receiver
         ox, oy = rim_offset(inputs, obj)

@@ -67,6 +67,8 @@ class SceneWatch:
         self._motions = motions
         moved = []
         for name in names:
+            if name not in scene.objects:  # a fixture part or region: fixtures do not move
+                continue
             o = scene.obj(name)
             if o.touching_gripper or scene.holding == name:
                 self._seen.pop(name, None)
@@ -85,11 +87,10 @@ def memory(scene: OracleScene, target: str, receiver: str, relation: Relation, l
            positions: bool = True) -> dict[str, Any]:
     """The memory note. `positions=False` (the perception-mode oracle) leaves out the true object
     positions, which a model's memory could not know and which would reach the Executor."""
-    t, r = scene.obj(target), scene.obj(receiver)
     check = scene.placement(target, receiver, relation)
     held = f"holding the {scene.holding.replace('_', ' ')}" if scene.holding else "holding nothing"
-    facts = [f"{target} at ({t.pos_mm[0]:.0f}, {t.pos_mm[1]:.0f}, {t.pos_mm[2]:.0f}) mm",
-             f"{receiver} at ({r.pos_mm[0]:.0f}, {r.pos_mm[1]:.0f}) mm"] if positions else []
+    facts = [f"{n} at ({o.pos_mm[0]:.0f}, {o.pos_mm[1]:.0f}, {o.pos_mm[2]:.0f}) mm"
+             for n in (target, receiver) if (o := scene.objects.get(n)) is not None] if positions else []
     facts += [held, f"{target} is {check.explain()}"]
     failures = [line for line in log if "failed" in line]
     note = f"{len(log)} new events; {held}; the {target.replace('_', ' ')} is {check.explain()}."

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-
 from typing import TYPE_CHECKING
 
 from sim.catalog import CatalogEntry
@@ -49,6 +48,7 @@ class OracleScene:
     holding: str | None  # the object held between both pads, if any
     t_sim: float
     world: WorldSnapshot | None = None  # the full privileged snapshot, for the task's own judge
+    judged: GoalCheck | None = None  # the task's predicate on this snapshot (the goal in force)
 
     def obj(self, name: str) -> ObjectView:
         return self.objects[name]
@@ -57,6 +57,8 @@ class OracleScene:
         """The task's own predicate for this placement (privileged: the oracle's Verifier)."""
         from sim.tasks.judge import judge_tree, simple_goal
 
+        if self.judged is not None and (receiver not in self.objects or target not in self.objects):
+            return self.judged  # a region or a fixture part: the task's own goal says what counts
         assert self.world is not None, "an OracleScene built without its WorldSnapshot cannot judge placements"
         return judge_tree(self.world, simple_goal(target, receiver, relation, self.world))
 

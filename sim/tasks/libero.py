@@ -25,6 +25,9 @@ from sim.tasks.registry import register
 from sim.tasks.spec import TaskSpec
 
 BDDL_DIR = Path(__file__).resolve().parent / "bddl"
+LOCATE_REGION = {"_cook_region": "_burner", "_top_side": ""}
+"""A fixture region -> the segmentation label (`<instance><suffix>`) one looks for to put something
+there: the stove's burner for its cooking zone, the cabinet itself for its top."""
 
 
 def bddl_files(suite: str | None = None) -> list[Path]:
@@ -46,6 +49,9 @@ def main_placement(goal: GoalTree) -> tuple[str, str, Relation]:
     assert spec.region is not None
     if spec.region_role == "container" and spec.region.endswith("_contain_region"):
         return spec.object, spec.region[: -len("_contain_region")], "in"
+    for suffix, part in LOCATE_REGION.items():
+        if spec.region.endswith(suffix):
+            return spec.object, spec.region[: -len(suffix)] + part, spec.relation  # type: ignore[return-value]
     return spec.object, spec.region, spec.relation  # type: ignore[return-value]
 
 
