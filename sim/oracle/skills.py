@@ -45,6 +45,9 @@ HOOK_CLEARANCE_MM = 4.0  # the closing push starts with the pads this far from t
 DRAWER_HOOK_WIDTH_MM = 30.0  # finger gap while hooking a handle (wider, the outer pad meets the table at the bottom drawer)
 DRAWER_HOOK_H_MM = 10.0  # where on the inner pad (height above the tool point) the bar's top edge sits
 DRAWER_INSERT_MM = 80.0  # the tilted hand slides this far along its axis into the hook
+TURN_ABOVE_MM = 60.0  # the drawer recipes turn and tilt the tool this far above where they go down to
+DRAWER_TRAVEL_ABOVE_MM = 110.0  # the drawer recipes travel this far above the handle (the cabinet's top is 40 mm over the top one)
+DRAWER_TRAVEL_MIN_Z_MM = 290.0  # ... and no lower than this (over the 222 mm cabinet with the housing's 87 mm)
 HOOK_BEYOND_MM = 4.0  # the inner pad comes down this far beyond the bar (towards the cabinet) ...
 HOOK_ABOVE_MM = 3.0  # ... and this far above its top edge (estimates 5 mm off either way still hook it)
 
@@ -171,20 +174,24 @@ def _tilt_frame(pull_dir: VecLike, tilt_deg: float) -> tuple[np.ndarray, np.ndar
 
 def _tilted_approach(tool: ToolPose, target: np.ndarray, closing_dir: np.ndarray, k: np.ndarray, tilt_deg: float,
                      clear_z_mm: float, width_mm: float) -> list[Step]:
-    """Set the fingers, rise to `clear_z_mm`, travel over `target`, turn the closing axis onto
-    `closing_dir`, tilt about `k` and go straight down to it (turning over the target keeps the
-    arm away from the base, where a turn can run into a joint limit)."""
+    """Set the fingers, go to the travel height `clear_z_mm` (up or down: far out, the arm reaches
+    less high), travel over `target`, go down to 60 mm above it, turn the closing axis onto
+    `closing_dir`, tilt about `k` and go straight down to it (turning low over the target keeps
+    the arm within reach and away from the base, where a turn can run into a joint limit)."""
     steps: list[Step] = [Grip(width_mm)]
     p = _v(tool.pos_mm).copy()
-    if p[2] < clear_z_mm:
+    if abs(p[2] - clear_z_mm) > 0.5:
         steps.append(Move((0.0, 0.0, clear_z_mm - p[2])))
         p[2] = clear_z_mm
     steps.append(Move((float(target[0] - p[0]), float(target[1] - p[1]), 0.0)))
+    turn_z = min(p[2], float(target[2]) + TURN_ABOVE_MM)  # turn low: far out, the arm reaches less high
+    if p[2] - turn_z > 0.5:
+        steps.append(Move((0.0, 0.0, turn_z - p[2]), SLOW_MM_S))
     yaw = yaw_to_align(tool.finger_axis, closing_dir)
     if abs(yaw) > 0.5:
         steps.append(Rotate((0.0, 0.0, 1.0), yaw))
     steps.append(Rotate(_tup(k), tilt_deg))
-    steps.append(Move((0.0, 0.0, float(target[2] - p[2])), SLOW_MM_S))
+    steps.append(Move((0.0, 0.0, float(target[2] - turn_z)), SLOW_MM_S))
     return steps
 
 
@@ -216,7 +223,7 @@ def open_drawer(handle_mm: VecLike, pull_dir: VecLike, tool: ToolPose, pull_mm: 
     tcp = h - u * t[0]
     tcp[2] = h[2] + t[1]
     pre = tcp - a * DRAWER_INSERT_MM
-    steps = _tilted_approach(tool, pre, u, k, tilt_deg, h[2] + 150.0, width)
+    steps = _tilted_approach(tool, pre, u, k, tilt_deg, max(h[2] + DRAWER_TRAVEL_ABOVE_MM, DRAWER_TRAVEL_MIN_Z_MM), width)
     steps.append(Move(_tup(a * DRAWER_INSERT_MM), SLOW_MM_S))
     steps.append(Move(_tup(u * (pull_mm + HOOK_BEYOND_MM)), SLOW_MM_S))
     steps.append(Move(_tup(-a * DRAWER_INSERT_MM), SLOW_MM_S))
@@ -248,7 +255,7 @@ def close_drawer(handle_mm: VecLike, pull_dir: VecLike, opening_mm: float, tool:
     tcp = h - u * t[0]
     tcp[2] = h[2] + t[1]
     across = np.array([-u[1], u[0], 0.0])
-    steps = _tilted_approach(tool, tcp, across, k, tilt_deg, h[2] + 150.0, 0.0)
+    steps = _tilted_approach(tool, tcp, across, k, tilt_deg, max(h[2] + DRAWER_TRAVEL_ABOVE_MM, DRAWER_TRAVEL_MIN_Z_MM), 0.0)
     steps.append(Move(_tup(-u * (HOOK_CLEARANCE_MM + opening_mm + overshoot_mm)), SLOW_MM_S))
     steps += [Move(_tup(u * 10.0), SLOW_MM_S), Move((0.0, 0.0, 80.0)), Rotate(_tup(k), -tilt_deg)]
     return steps

@@ -26,6 +26,8 @@ CABINET: Placement = ("wooden_cabinet", "cab", 600.0, -150.0, -90.0)  # drawers 
 # Off the robot's x axis: straight ahead (|y| < ~100 mm) the tilted tool lines up with the forearm
 # at the bottom drawer (joint 5 at 0, the wrist singularity) and the arm cannot straighten it.
 CABINET_FAR: Placement = ("wooden_cabinet", "cab", 680.0, 200.0, -90.0)
+CABINET_GOAL: Placement = ("wooden_cabinet", "cab", 607.7, -184.6, 180.0)  # libero_goal's layout: drawers face +y
+STOVE_GOAL: Placement = ("flat_stove", "stove", 155.8, 260.3, 0.0)  # libero_goal's layout: the knob 270 mm out
 STOVE: Placement = ("flat_stove", "stove", 450.0, -150.0, 0.0)  # knob nearest the robot
 
 
@@ -64,7 +66,7 @@ def _run(arm: ArmSim, recipe: list[skills.Step]) -> list[ActionOutcome]:
     return outs
 
 
-@pytest.mark.parametrize("placement", [CABINET, CABINET_FAR], ids=["near_right", "far_left"])
+@pytest.mark.parametrize("placement", [CABINET, CABINET_FAR, CABINET_GOAL], ids=["near_right", "far_left", "libero_goal"])
 @pytest.mark.parametrize("level", fx.DRAWER_LEVELS)
 def test_open_and_close_a_drawer_by_its_handle(level: str, placement: Placement) -> None:
     """Hook the handle with one finger (tool tilted), pull the drawer past LIBERO's open
@@ -77,9 +79,11 @@ def test_open_and_close_a_drawer_by_its_handle(level: str, placement: Placement)
         others = [lv for lv in fx.DRAWER_LEVELS if lv != level]
         handle = fx.handle_position_mm(m, d, "cab", level)
         pull = fx.drawer_pull_direction(m, d, "cab", level)
-        assert np.allclose(pull, (-1.0, 0.0, 0.0), atol=1e-6)
+        assert abs(float(np.linalg.norm(pull)) - 1.0) < 1e-9 and abs(pull[2]) < 1e-9
+        across = np.array([-pull[1], pull[0], 0.0])
         region0, _ = fx.site_pose(m, d, f"cab/{level}_region")
-        _run(arm, skills.open_drawer(handle + (2.0, 6.0, 1.5), pull, _tool(arm)))  # an estimate a few mm off
+        estimate = handle + 2.0 * pull + 6.0 * across + (0.0, 0.0, 1.5)  # a perception estimate a few mm off
+        _run(arm, skills.open_drawer(estimate, pull, _tool(arm)))
         opening = fx.drawer_opening_mm(m, d, "cab", level)
         print(f"{level} drawer opened to {opening:.1f} mm")
         assert fx.drawer_is_open(m, d, "cab", level), opening
@@ -91,7 +95,7 @@ def test_open_and_close_a_drawer_by_its_handle(level: str, placement: Placement)
         assert not fx.in_site_region(m, d, region0 + pull * 5.0, f"cab/{level}_region")
         assert arm.tcp()[1][2, 2] < -0.999  # the tool points down again
         handle = fx.handle_position_mm(m, d, "cab", level)
-        _run(arm, skills.close_drawer(handle + (1.0, -5.0, -2.0), pull, opening, _tool(arm)))
+        _run(arm, skills.close_drawer(handle - 1.0 * pull - 5.0 * across + (0.0, 0.0, -2.0), pull, opening, _tool(arm)))
         closed = fx.drawer_opening_mm(m, d, "cab", level)
         print(f"{level} drawer closed to {closed:.1f} mm")
         assert fx.drawer_is_closed(m, d, "cab", level), closed
@@ -132,8 +136,9 @@ def test_fixture_regions_are_sites_of_their_parts() -> None:
     assert not fx.in_site_region(model, data, cook + (90.0, 0.0, 0.0), "stove/cook_region")
 
 
-def test_turn_the_stove_on_by_its_knob() -> None:
-    arm = _arm([STOVE])
+@pytest.mark.parametrize("placement", [STOVE, STOVE_GOAL], ids=["ahead", "libero_goal"])
+def test_turn_the_stove_on_and_off_by_its_knob(placement: Placement) -> None:
+    arm = _arm([placement])
     try:
         m, d = arm.model, arm.data
         base0 = d.xpos[m.body("stove").id].copy()
