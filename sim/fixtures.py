@@ -154,7 +154,7 @@ def handle_box_mm(model: mujoco.MjModel, data: mujoco.MjData, instance: str,
     geoms = [int(g) for g in np.nonzero(model.geom_bodyid == body)[0] if model.geom_contype[g]]
     g = max(geoms, key=lambda k: float(data.geom_xpos[k] @ out))
     half = np.abs(data.geom_xmat[g].reshape(3, 3)) @ model.geom_size[g]
-    return data.geom_xpos[g] * 1000.0, (data.geom_xpos[g] + half) * 1000.0
+    return data.geom_xpos[g] * 1000.0, half * 1000.0
 
 
 def handle_position_mm(model: mujoco.MjModel, data: mujoco.MjData, instance: str, level: str) -> NDArray[np.float64]:

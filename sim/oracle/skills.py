@@ -153,7 +153,7 @@ def _retreat(up_mm: float, back: np.ndarray | None = None, width_mm: float = MAX
 # fingers reach 92 mm up from the tool point: with the tool straight down, a finger behind a lower
 # drawer's bar is also behind the bar above (and drags that drawer out too), and the housing (87 mm
 # up, 45 mm either side along the closing axis) cannot pass under the upper bar. So both drawer
-# recipes tilt the tool by DRAWER_TILT_DEG about the horizontal axis across the pull, its tip
+# recipes tilt the tool (`tilt_deg`, 40) about the horizontal axis across the pull, its tip
 # towards the cabinet: everything above the pads leans back towards the robot, clear of the bars
 # above. Worked out in the pull plane (along the pull, z) and proven on all three drawers.
 

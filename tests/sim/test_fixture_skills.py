@@ -131,6 +131,10 @@ def test_fixture_regions_are_sites_of_their_parts() -> None:
     assert inside[2] < top[2] and fx.in_site_region(model, data, inside, "cab/top_region")
     assert fx.on_site_region(model, data, top + (0.0, 0.0, 30.0), "cab/top_side")
     assert not fx.on_site_region(model, data, top + (0.0, 0.0, -20.0), "cab/top_side")
+    for level in fx.DRAWER_LEVELS:  # the bars the drawer recipes assume (16 mm deep and high, across the pull)
+        centre, half = fx.handle_box_mm(model, data, "cab", level)
+        assert np.allclose(half, (7.7, 44.4, 8.2), atol=0.3), (level, half)
+        assert centre[0] < fx.site_pose(model, data, f"cab/{level}_region")[0][0] - 100.0  # out in front
     cook, _ = fx.site_pose(model, data, "stove/cook_region")
     assert fx.in_site_region(model, data, cook + (0.0, 0.0, 1.0), "stove/cook_region")
     assert not fx.in_site_region(model, data, cook + (90.0, 0.0, 0.0), "stove/cook_region")
