@@ -1,19 +1,24 @@
-"""Cost of one camera frame at 640x480: today's primitive objects against the converted LIBERO
-assets (six HOPE packages on the wood table), shadows off and on.
+"""Cost of one camera frame: primitive objects against the converted LIBERO assets (six HOPE
+packages on the wood table), shadows off and on at several shadow-map sizes, at 320x240 (the
+test suite's size) and 640x480 (the default image size, docs/cameras.md).
 
-Scenes: `empty` (sim.scene's table, arm and cameras, no objects), `primitives` (sim.scene with six
-catalog primitives where the HOPE packages stand), `libero` (sim.libero_table: the same scene
-with the six converted packages and the wood texture). Each camera renders `--frames` frames after
-one warm-up; the median is printed in ms per frame. Shadows: the top light casts them with a
-`shadowsize` map (0 = off, sim.scene's default).
+Scenes: `empty` (sim.scene's table, arm and cameras, no objects), `primitives` (the same scene
+with one box per HOPE package, of the package's size, where the packages stand: what a scene of
+primitive shapes costs), `libero` (sim.libero_table: the same scene with the six converted
+packages and the wood texture). Cameras: the four scene cameras (front, side, wrist, agentview)
+and libero_table's close view. Each camera renders `--frames` frames after one warm-up; the
+median is printed in ms per frame, and `mean4` is the mean over the four scene cameras (an
+observation of the three default cameras costs about 3x that). Shadows: the top light casts them
+with a `shadowsize` map (0 = off, sim.scene's default).
 
 Run: `MUJOCO_GL=egl .venv/bin/python bench/render.py [--frames 10] [--shadows 0 1024 4096]
-[--save-image docs/images/libero_hope_table.png]`.
+[--sizes 320x240 640x480] [--save-image docs/images/libero_hope_table.png]`.
 """
 
 from __future__ import annotations
 
 import argparse
+import math
 import os
 import statistics
 import time
@@ -23,48 +28,63 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 
 import mujoco  # noqa: E402
 
-from sim.cameras import CameraRig  # noqa: E402
-from sim.libero_table import CLOSE_CAMERA, HOPE_SIX, build_libero_spec, set_shadows  # noqa: E402
-from sim.scene import Placement, build_spec  # noqa: E402
+from sim.cameras import ALL_CAMERAS, CameraRig, look_at_quat, parse_size  # noqa: E402
+from sim.libero_assets import get_model  # noqa: E402
+from sim.libero_table import (  # noqa: E402
+    CLOSE_CAMERA,
+    CLOSE_EYE_M,
+    CLOSE_FOVY,
+    CLOSE_TARGET_M,
+    HOPE_SIX,
+    build_libero_spec,
+    set_shadows,
+)
+from sim.scene import build_spec  # noqa: E402
 
-SIZE = (640, 480)
-CAMERAS = ("front", "side", "wrist", CLOSE_CAMERA)
-PRIMITIVE_FOR = {"ketchup": "ketchup_bottle", "milk": "milk", "alphabet_soup": "alphabet_soup",
-                 "bbq_sauce": "bbq_sauce", "cream_cheese": "cream_cheese", "butter": "butter"}
+CAMERAS = (*ALL_CAMERAS, CLOSE_CAMERA)
+IMAGE_SIZE = (640, 480)
 
 
 def _with_close_camera(spec: mujoco.MjSpec) -> mujoco.MjSpec:
-    from sim.cameras import look_at_quat
-    from sim.libero_table import CLOSE_EYE_M, CLOSE_FOVY, CLOSE_TARGET_M
-
     spec.worldbody.add_camera(name=CLOSE_CAMERA, pos=list(CLOSE_EYE_M),
                               quat=look_at_quat(CLOSE_EYE_M, CLOSE_TARGET_M, (0, 0, 1)), fovy=CLOSE_FOVY)
     return spec
+
+
+def _add_primitives(spec: mujoco.MjSpec) -> None:
+    """One box per HOPE package, of its size, where build_libero_spec puts the package."""
+    for model, inst, x_mm, y_mm, yaw in HOPE_SIX:
+        sx, sy, sz = get_model(model).size_mm
+        half = math.radians(yaw) / 2.0
+        body = spec.worldbody.add_body(name=inst, pos=[x_mm / 1000.0, y_mm / 1000.0, sz / 2000.0],
+                                       quat=[math.cos(half), 0.0, 0.0, math.sin(half)])
+        body.add_geom(type=mujoco.mjtGeom.mjGEOM_BOX, size=[sx / 2000.0, sy / 2000.0, sz / 2000.0],
+                      rgba=[0.8, 0.3, 0.2, 1.0])
 
 
 def build(scene: str, shadowsize: int) -> mujoco.MjModel:
     if scene == "libero":
         spec = build_libero_spec(HOPE_SIX, shadowsize=shadowsize)
     else:
-        placements = [] if scene == "empty" else [
-            Placement(PRIMITIVE_FOR[m], inst, x, y, 0.0) for m, inst, x, y, _ in HOPE_SIX]
-        spec = _with_close_camera(build_spec(placements))
+        spec = _with_close_camera(build_spec([]))
+        if scene == "primitives":
+            _add_primitives(spec)
         set_shadows(spec, shadowsize)
     return spec.compile()
 
 
-def measure(model: mujoco.MjModel, frames: int) -> dict[str, float]:
+def measure(model: mujoco.MjModel, frames: int, size: tuple[int, int]) -> dict[str, float]:
     data = mujoco.MjData(model)
     mujoco.mj_forward(model, data)
     rig = CameraRig(model)
     out = {}
     try:
         for cam in CAMERAS:
-            rig.rgb(data, cam, SIZE)  # warm-up (texture upload, shadow map allocation)
+            rig.rgb(data, cam, size)  # warm-up (texture upload, shadow map allocation)
             times = []
             for _ in range(frames):
                 t0 = time.perf_counter()
-                rig.rgb(data, cam, SIZE)
+                rig.rgb(data, cam, size)
                 times.append((time.perf_counter() - t0) * 1000.0)
             out[cam] = statistics.median(times)
     finally:
@@ -80,7 +100,7 @@ def save_image(path: Path, shadowsize: int) -> None:
     mujoco.mj_forward(model, data)
     rig = CameraRig(model)
     try:
-        rgb = rig.rgb(data, CLOSE_CAMERA, SIZE)
+        rgb = rig.rgb(data, CLOSE_CAMERA, IMAGE_SIZE)
     finally:
         rig.close()
     path.parent.mkdir(parents=True, exist_ok=True)
@@ -92,18 +112,25 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--frames", type=int, default=10)
     ap.add_argument("--shadows", type=int, nargs="+", default=[0, 1024, 4096], help="shadow map sizes (0 = off)")
+    ap.add_argument("--sizes", nargs="+", default=["320x240", "640x480"], help="image sizes, WxH")
     ap.add_argument("--scenes", nargs="+", default=["empty", "primitives", "libero"])
     ap.add_argument("--save-image", type=Path, default=None, help="also save the libero scene's close view here")
     ap.add_argument("--image-shadows", type=int, default=1024)
     args = ap.parse_args()
-    print(f"ms per frame at {SIZE[0]}x{SIZE[1]} (median of {args.frames}), MUJOCO_GL={os.environ.get('MUJOCO_GL')}")
-    print(f"{'scene':12s} {'shadows':>8s} " + " ".join(f"{c:>13s}" for c in CAMERAS))
+    sizes = [parse_size(s) for s in args.sizes]
+    load = " ".join(f"{v:.1f}" for v in os.getloadavg())
+    print(f"ms per camera frame (median of {args.frames}), MUJOCO_GL={os.environ.get('MUJOCO_GL')}, "
+          f"{os.cpu_count()} CPUs, load average {load} (other work inflates the times)")
+    print(f"{'scene':11s} {'size':>8s} {'shadows':>8s} " + " ".join(f"{c:>12s}" for c in CAMERAS) + f" {'mean4':>8s}")
     for scene in args.scenes:
         for shadowsize in args.shadows:
             model = build(scene, shadowsize)
-            res = measure(model, args.frames)
-            label = "off" if shadowsize == 0 else str(shadowsize)
-            print(f"{scene:12s} {label:>8s} " + " ".join(f"{res[c]:13.1f}" for c in CAMERAS), flush=True)
+            for size in sizes:
+                res = measure(model, args.frames, size)
+                label = "off" if shadowsize == 0 else str(shadowsize)
+                mean4 = statistics.mean(res[c] for c in ALL_CAMERAS)
+                print(f"{scene:11s} {size[0]:>4d}x{size[1]:<3d} {label:>8s} "
+                      + " ".join(f"{res[c]:12.1f}" for c in CAMERAS) + f" {mean4:8.1f}", flush=True)
     if args.save_image is not None:
         save_image(args.save_image, args.image_shadows)
 

@@ -4,8 +4,8 @@ While a step runs, the stepping thread re-renders the cameras into the `latest_o
 slot at most at `hz` (sim time), and only once the previous frame has been read: readers pull
 frames (with `demand_s` None it renders at `hz` regardless). When a step ends while someone has
 read within the last `demand_s` wall seconds, it renders once more, so the slot then shows where
-the step left the scene. Three 320x240 renders cost ~28 ms: rendering for nobody would slow
-paused batch runs ~2.5x.
+the step left the scene. Three 320x240 renders cost ~28 ms (about twice that at the default
+640x480, docs/cameras.md): rendering for nobody would slow paused batch runs ~2.5x.
 
 The policy only decides and counts; SimRobot renders. `read()` may be called from any thread
 (SimRobot calls it under its slot lock); the other methods belong to the stepping thread.

@@ -32,7 +32,8 @@ from harness.robot import ActionOutcome, CancelToken, RobotStep
 from harness.state import CameraFrame, CameraModel, Observation, RobotState
 from sim import scene_stream
 from sim.armsim import ArmSim, ControlHookError
-from sim.cameras import CAMERA_NAMES, DEFAULT_SIZE, camera_model
+from sim.cameras import DEPTH_CAMERAS, camera_model, observed_cameras
+from sim.cameras import image_size as image_size_setting
 from sim.clock import ClockStats, RealtimeClock
 from sim.errors import SimClosed, UnknownObject
 from sim.hooks import ControlHook, ControlHooks
@@ -57,9 +58,9 @@ class SimRobot:
         name: str = "sim-xarm6",
         clock: Clock = "paused",
         speeds: SpeedLimits | None = None,
-        image_size: tuple[int, int] = DEFAULT_SIZE,
+        image_size: tuple[int, int] | None = None,
         depth: bool = False,
-        cameras: Sequence[str] = CAMERA_NAMES,
+        cameras: Sequence[str] | None = None,
         publish_hz: float = 5.0,
         publish_demand_s: float | None = 2.0,
     ) -> None:
@@ -70,9 +71,11 @@ class SimRobot:
         self.clock: Clock = clock
         self.scene = scene if isinstance(scene, Scene) else build_scene(list(scene))
         self.speeds = speeds or SpeedLimits()
-        self.image_size = image_size
-        self.depth = depth
-        self.camera_names = tuple(cameras)
+        # Unset: sim.cameras.image_size() (640x480, or $MOTORMIND_SIM_IMAGE_SIZE: the tests' 320x240)
+        # and observed_cameras() (front, side, wrist, or $MOTORMIND_SIM_CAMERAS); see docs/cameras.md.
+        self.image_size = image_size or image_size_setting()
+        self.depth = depth  # depth frames for the cameras that have it (sim.cameras.DEPTH_CAMERAS)
+        self.camera_names = tuple(observed_cameras() if cameras is None else cameras)
         self._halt = threading.Event()
         self._stop = threading.Event()
         self._jobs: queue.Queue[tuple[Callable[[ArmSim], object], Future[object]] | None] = queue.Queue()
@@ -205,7 +208,7 @@ class SimRobot:
             model = camera_model(sim.model, sim.data, cam, self.image_size)
             cams.append(model)
             rgb = sim.rig.rgb(sim.data, cam, self.image_size)
-            depth = sim.rig.depth(sim.data, cam, self.image_size) if self.depth else None
+            depth = sim.rig.depth(sim.data, cam, self.image_size) if self.depth and cam in DEPTH_CAMERAS else None
             frames[cam] = CameraFrame(camera=model, rgb=rgb, t_sim=t_sim, t_wall=t_wall, depth=depth)
         state = sim.robot_state()
         if mark:
@@ -318,7 +321,7 @@ class SimRobot:
 
     def describe_scene(self) -> SceneDescriptionPayload:
         """Geometry and cameras for viewers (the `scene_description` event)."""
-        return self.run_on_sim_thread(lambda sim: scene_stream.describe(sim, self.image_size))
+        return self.run_on_sim_thread(lambda sim: scene_stream.describe(sim, self.image_size, self.camera_names))
 
     def scene_poses(self) -> ScenePosesPayload:
         """World poses of every movable body and the tool (the `scene_poses` event)."""

@@ -8,7 +8,7 @@ Units: millimetres, wxyz quaternions, robot base frame.
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from typing import TYPE_CHECKING
 
 import mujoco
@@ -43,8 +43,9 @@ def _quat(values: np.ndarray, digits: int) -> tuple[float, float, float, float]:
             round(float(values[3]), digits))
 
 
-def describe(sim: ArmSim, image_size: tuple[int, int]) -> SceneDescriptionPayload:
-    """Bodies (with visible geoms) and camera models. Runs on the sim thread."""
+def describe(sim: ArmSim, image_size: tuple[int, int], cameras: Sequence[str] = CAMERA_NAMES) -> SceneDescriptionPayload:
+    """Bodies (with visible geoms) and the models of `cameras` (the ones observed) at `image_size`.
+    Runs on the sim thread."""
     m, d = sim.model, sim.data
     bodies: dict[int, list[SceneGeom]] = {}
     for g in range(m.ngeom):
@@ -55,7 +56,7 @@ def describe(sim: ArmSim, image_size: tuple[int, int]) -> SceneDescriptionPayloa
             type=kind, size_mm=_mm(m.geom_size[g], 3), pos_mm=_mm(m.geom_pos[g], 3),
             quat_wxyz=_quat(m.geom_quat[g], 6), rgba=_quat(m.geom_rgba[g], 3)))
     cams = []
-    for name in CAMERA_NAMES:
+    for name in cameras:
         cm = camera_model(m, d, name, image_size)
         cams.append(SceneCamera.model_validate({
             "name": cm.name, "width": cm.width, "height": cm.height, "fx": cm.fx, "fy": cm.fy, "cx": cm.cx,
