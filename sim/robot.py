@@ -317,7 +317,7 @@ class SimRobot:
     def segmentation(self, camera: str) -> tuple[NDArray[np.int32], tuple[str, ...]]:
         """A segmentation render of `camera`: per-pixel index into the returned names (-1: none,
         -2: robot, -3: table), at the observation image size. Privileged (oracle/tasks)."""
-        return self.run_on_sim_thread(lambda sim: (sim.segmentation(camera, self.image_size), sim.item_names))
+        return self.run_on_sim_thread(lambda sim: (sim.segmentation(camera, self.image_size), sim.seg_names))
 
     def describe_scene(self) -> SceneDescriptionPayload:
         """Geometry and cameras for viewers (the `scene_description` event)."""

@@ -114,7 +114,7 @@ def grasp_height_mm(obj: CatalogEntry, bottom_mm: float) -> float:
     return max(bottom_mm + h - 30.0 - PAD_ABOVE_TCP_MM, bottom_mm + h / 2 - PAD_ABOVE_TCP_MM, MIN_GRASP_Z_MM)
 
 
-RIM_PAD_DEPTH_MM = 22.0  # a rim grasp's pads reach this far below the rim (sim.oracle.skills.rim_grasp)
+RIM_PAD_DEPTH_MM = 28.0  # a rim grasp's pads reach this far below the rim (sim.oracle.skills.rim_grasp: 28 mm tips the bowl least)
 
 
 def hang_mm(obj: CatalogEntry) -> float:
