@@ -5,6 +5,7 @@ This is what `motormind run` and the service's worker processes use to run an ep
 
 from __future__ import annotations
 
+import os
 from collections.abc import Callable
 from types import TracebackType
 from typing import Any
@@ -17,6 +18,7 @@ from harness.geometry import rpy_to_matrix
 from harness.operator import OperatorChannel
 from harness.robot import CancelToken, WaitStep
 from harness.vlm.protocol import VLM
+from sim.cameras import CAMERAS_ENV
 from sim.catalog import get_entry
 from sim.oracle import Goal, ObjectView, OracleMode, OracleScene, OracleVLM
 from sim.oracle.goal_parse import parse_goal
@@ -41,6 +43,19 @@ def oracle_scene(snap: WorldSnapshot, judged: GoalCheck | None = None) -> Oracle
     axis = rpy_to_matrix(snap.tcp_rpy_deg)[:, 1]
     return OracleScene(objects, snap.tcp_pos_mm, (float(axis[0]), float(axis[1]), float(axis[2])),
                        snap.gripper_gap_mm, snap.holding, snap.t_sim, world=snap, judged=judged)
+
+
+LIBERO_CAMERAS = ("front", "side", "wrist", "agentview")
+
+
+def task_cameras(task: TaskSpec) -> tuple[str, ...] | None:
+    """The cameras an episode of `task` observes: a LIBERO task adds LIBERO's own agentview to the
+    default views (its tall fixtures, the wine rack and the cabinet, hide parts of the table from
+    the side view; the agentview sees them from above the table's far end), unless
+    $MOTORMIND_SIM_CAMERAS says otherwise; None (the SimRobot default) for the other tasks."""
+    if task.libero is None or os.environ.get(CAMERAS_ENV, "").strip():
+        return None
+    return LIBERO_CAMERAS
 
 
 def episode_config(config: EpisodeConfig, task: TaskSpec) -> EpisodeConfig:
@@ -69,7 +84,7 @@ class TaskEnv:
         self._intervention_prompt = ""
         scene = build_scene(task.layout(seed), arena=task.arena, initial_joints=task.initial_joints,
                             environment=task.environment)
-        self.robot = SimRobot(scene, clock=clock, depth=depth)
+        self.robot = SimRobot(scene, clock=clock, depth=depth, cameras=task_cameras(task))
         home = self.robot.state()
         self.home_pos_mm, self.home_rpy_deg = home.tool_pos_mm, home.tool_rpy_deg
 
