@@ -16,6 +16,7 @@ import numpy as np
 
 from harness.events import BodyPose, GeomType, SceneBody, SceneCamera, SceneDescriptionPayload, SceneGeom
 from sim.cameras import CAMERA_NAMES, camera_model
+from sim.libero_assets import COLLISION_GROUP
 
 if TYPE_CHECKING:
     from sim.armsim import ArmSim
@@ -45,16 +46,25 @@ def _quat(values: np.ndarray, digits: int) -> tuple[float, float, float, float]:
 
 def describe(sim: ArmSim, image_size: tuple[int, int], cameras: Sequence[str] = CAMERA_NAMES) -> SceneDescriptionPayload:
     """Bodies (with visible geoms) and the models of `cameras` (the ones observed) at `image_size`.
-    Runs on the sim thread."""
+    A scene item drawn with meshes (LIBERO's scanned objects) is described by its collision boxes
+    in the item's catalog colour: the event schema carries primitives, not meshes. Runs on the
+    sim thread."""
     m, d = sim.model, sim.data
     bodies: dict[int, list[SceneGeom]] = {}
+    items = list(sim.scene.items.values())
     for g in range(m.ngeom):
         kind = _GEOM_TYPES.get(int(m.geom_type[g]))
-        if kind is None or m.geom_rgba[g][3] <= 0.0 or int(m.geom_group[g]) >= 3:
+        if kind is None or m.geom_rgba[g][3] <= 0.0:
             continue
+        rgba = m.geom_rgba[g]
+        if int(m.geom_group[g]) >= 3:
+            k = int(sim.geom_item[g])
+            if k < 0 or int(m.geom_group[g]) != COLLISION_GROUP:
+                continue
+            rgba = np.asarray(items[k].entry.rgba, float)
         bodies.setdefault(int(m.geom_bodyid[g]), []).append(SceneGeom(
             type=kind, size_mm=_mm(m.geom_size[g], 3), pos_mm=_mm(m.geom_pos[g], 3),
-            quat_wxyz=_quat(m.geom_quat[g], 6), rgba=_quat(m.geom_rgba[g], 3)))
+            quat_wxyz=_quat(m.geom_quat[g], 6), rgba=_quat(rgba, 3)))
     cams = []
     for name in cameras:
         cm = camera_model(m, d, name, image_size)
