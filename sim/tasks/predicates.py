@@ -73,7 +73,7 @@ class RegionBox:
 
     name: str
     center_mm: tuple[float, float, float]
-    rotation: tuple[tuple[float, float, float], ...]
+    rotation: tuple[tuple[float, ...], ...]
     half_mm: tuple[float, float, float]
     owner: str | None = None
 
