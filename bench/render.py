@@ -12,7 +12,7 @@ observation of the three default cameras costs about 3x that). Shadows: the top 
 with a `shadowsize` map (0 = off, sim.scene's default).
 
 Run: `MUJOCO_GL=egl .venv/bin/python bench/render.py [--frames 10] [--shadows 0 1024 4096]
-[--sizes 320x240 640x480] [--save-image docs/images/libero_hope_table.png]`.
+[--sizes 320x240 640x480] [--repeat 1] [--save-image docs/images/libero_hope_table.png]`.
 """
 
 from __future__ import annotations
@@ -111,6 +111,9 @@ def save_image(path: Path, shadowsize: int) -> None:
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--frames", type=int, default=10)
+    ap.add_argument("--repeat", type=int, default=1,
+                    help="measure each scene this many times and keep each camera's fastest median "
+                         "(steadier on a machine that other work shares)")
     ap.add_argument("--shadows", type=int, nargs="+", default=[0, 1024, 4096], help="shadow map sizes (0 = off)")
     ap.add_argument("--sizes", nargs="+", default=["320x240", "640x480"], help="image sizes, WxH")
     ap.add_argument("--scenes", nargs="+", default=["empty", "primitives", "libero"])
@@ -119,14 +122,15 @@ def main() -> None:
     args = ap.parse_args()
     sizes = [parse_size(s) for s in args.sizes]
     load = " ".join(f"{v:.1f}" for v in os.getloadavg())
-    print(f"ms per camera frame (median of {args.frames}), MUJOCO_GL={os.environ.get('MUJOCO_GL')}, "
+    print(f"ms per camera frame (median of {args.frames}, best of {max(1, args.repeat)}), MUJOCO_GL={os.environ.get('MUJOCO_GL')}, "
           f"{os.cpu_count()} CPUs, load average {load} (other work inflates the times)")
     print(f"{'scene':11s} {'size':>8s} {'shadows':>8s} " + " ".join(f"{c:>12s}" for c in CAMERAS) + f" {'mean4':>8s}")
     for scene in args.scenes:
         for shadowsize in args.shadows:
             model = build(scene, shadowsize)
             for size in sizes:
-                res = measure(model, args.frames, size)
+                runs = [measure(model, args.frames, size) for _ in range(max(1, args.repeat))]
+                res = {c: min(r[c] for r in runs) for c in CAMERAS}
                 label = "off" if shadowsize == 0 else str(shadowsize)
                 mean4 = statistics.mean(res[c] for c in ALL_CAMERAS)
                 print(f"{scene:11s} {size[0]:>4d}x{size[1]:<3d} {label:>8s} "
