@@ -150,12 +150,13 @@ def _not_located(inputs: ExecutorInput) -> Proposal:
 
 def rim_offset(inputs: ExecutorInput, obj: CatalogEntry) -> tuple[float, float]:
     """Where the tool holds a rim-gripped vessel, from its centre (mm, xy): the rim point along
-    the fingers' axis, on the side facing +x (+y when the axis runs along y). One fixed rule, so
+    the fingers' axis, on the side its larger component points positive (+x, or +y when the
+    axis runs nearer y). One fixed rule, so
     that carrying it, the Executor knows the vessel's centre is the tool minus this offset."""
     axis = rpy_to_matrix(inputs.robot.tool_rpy_deg)[:, 1]
     n = max(1e-9, float(math.hypot(axis[0], axis[1])))
     ux, uy = axis[0] / n, axis[1] / n
-    if ux < -1e-3 or (abs(ux) <= 1e-3 and uy < 0):
+    if (ux if abs(ux) >= abs(uy) else uy) < 0:  # by the larger component: stable under small turns
         ux, uy = -ux, -uy
     return ux * obj.rim_radius_mm, uy * obj.rim_radius_mm
 
