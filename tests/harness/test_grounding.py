@@ -14,7 +14,6 @@ import pytest
 
 from harness.grounding import locate, pixel_ray, projection_matrix
 from harness.state import CameraModel
-from sim.catalog import get_entry
 from sim.oracle.roles import locate_boxes
 from sim.robot import SimRobot
 from sim.tasks import list_tasks
@@ -24,23 +23,20 @@ FIXED = ["front", "side"]
 
 
 def bbox_centre_mm(o: ObjectState) -> np.ndarray:
-    lo, hi = np.full(3, math.inf), np.full(3, -math.inf)
-    for p in get_entry(o.catalog).parts:
-        half = p.half_mm if p.shape == "box" else (p.half_mm[0], p.half_mm[0], p.half_mm[1])
-        lo = np.minimum(lo, np.subtract(p.pos_mm, half))
-        hi = np.maximum(hi, np.add(p.pos_mm, half))
-    yaw = math.radians(o.yaw_deg)
-    rot = np.array([[math.cos(yaw), -math.sin(yaw), 0], [math.sin(yaw), math.cos(yaw), 0], [0, 0, 1]])
-    return rot @ ((lo + hi) / 2) + np.array(o.position_mm)
+    """The centre of the item's bounding box: its origin is the middle of its footprint, so half
+    its catalog height up its own z axis (what the predicates call its centre)."""
+    return o.body().center_mm
 
 
-def _overlap(a: list[float], b: list[float]) -> bool:
-    return not (a[2] <= b[0] or b[2] <= a[0] or a[3] <= b[1] or b[3] <= a[1])
+def _overlap(a: list[float], b: list[float], pad_px: float = 1.0) -> bool:
+    """Whether two boxes overlap or abut (within `pad_px`): an object in front hides what its box
+    touches (a milk carton's box ending where the butter's visible part begins)."""
+    return not (a[2] + pad_px <= b[0] or b[2] + pad_px <= a[0] or a[3] + pad_px <= b[1] or b[3] + pad_px <= a[1])
 
 
 def test_triangulated_objects_are_within_10_mm() -> None:
     checked = 0
-    for task, seed in itertools.product(list_tasks("pick_place"), range(3)):
+    for task, seed in itertools.product(list_tasks("pick_place"), range(4)):  # LIBERO objects hide each other more
         with SimRobot(task.layout(seed)) as robot:
             obs = robot.observe()
             cams = {n: f.camera for n, f in obs.frames.items()}

@@ -17,6 +17,7 @@ from harness.vlm.replay import ReplayVLM
 from sim.env import TaskEnv
 from sim.oracle.noise import OracleNoise
 from sim.tasks import get_task
+from sim.tasks.judge import check_placement, simple_goal
 
 WRONG_GRASP_THEN_PLACE = [
     {"role": "planner", "value": {"subgoals": [{"description": "put the cream cheese in the bowl", "target": "",
@@ -27,7 +28,7 @@ WRONG_GRASP_THEN_PLACE = [
 def _executor_script(env: TaskEnv) -> list[dict]:
     """Go for the butter (the wrong object), grasp it, and queue a carry + placement."""
     snap = env.robot.snapshot()
-    tool, butter, bowl = snap.tcp_pos_mm, snap.obj("butter").position_mm, snap.obj("bowl").position_mm
+    tool, butter, bowl = snap.tcp_pos_mm, snap.obj("butter").position_mm, snap.obj("black_bowl").position_mm
 
     def moves(dx: float, dy: float) -> list[dict]:
         out = []
@@ -74,7 +75,9 @@ def test_monitor_stop_drops_the_queued_placement(env: TaskEnv, schedule: str) ->
     assert any("butter" in a.message for a in stops)
     started = [a.action for a in payloads(events, ActionStartPayload)]
     assert "gripper open" not in started, "the queued placement must never execute after a STOP"
-    assert not env.robot.snapshot().is_inside("butter", "bowl")
+    snap = env.robot.snapshot()
+    placed = check_placement(snap, simple_goal("butter", "black_bowl", "in", snap))
+    assert not placed.inside and not placed.success, placed.explain()
 
 
 def test_late_monitor_answer_from_an_ended_attempt_is_discarded(env: TaskEnv) -> None:

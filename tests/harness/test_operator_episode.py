@@ -16,6 +16,7 @@ from sim.armsim import ArmSim
 from sim.env import TaskEnv
 from sim.oracle.noise import OracleNoise
 from sim.tasks import get_task
+from sim.tasks.judge import check_placement, simple_goal
 
 
 @pytest.fixture
@@ -106,7 +107,9 @@ def test_prompt_change_replans_from_the_current_state(env: TaskEnv) -> None:
     assert replans and "cream cheese" in replans[0].subgoals[0].description
     assert out["final_instruction"] == "put the cream cheese in the basket instead"
     assert out["success"], out
-    assert env.robot.snapshot().is_inside("cream_cheese", "basket")
+    snap = env.robot.snapshot()
+    placed = check_placement(snap, simple_goal("cream_cheese", "basket", "in", snap))  # LIBERO's In(basket region)
+    assert placed.success, placed.explain()
 
 
 def test_budgets_end_the_episode_with_named_reasons(env: TaskEnv) -> None:

@@ -2,13 +2,17 @@
 
 from __future__ import annotations
 
+import math
 from collections.abc import Iterator
 
 import pytest
 
 from harness.robot import CancelToken, GripperStep, TranslateStep, WaitStep
+from sim.catalog import get_entry
+from sim.oracle.perception import grasp_height_mm
 from sim.robot import SimRobot
 from sim.scene import Placement
+from sim.tasks.judge import check_placement, simple_goal
 
 HOME_TCP = (472.0, 0.0, 360.0)
 
@@ -30,11 +34,11 @@ def go(robot: SimRobot, dx: float = 0.0, dy: float = 0.0, dz: float = 0.0, speed
 
 
 def pick(robot: SimRobot, name: str) -> float:
-    """Grasp `name` from above; returns its z before lifting (mm)."""
+    """Grasp `name` from above at the oracle's grasp height; returns its z before lifting (mm)."""
     snap = robot.snapshot()
     o = snap.obj(name)
     x, y, z = snap.tcp_pos_mm
-    grasp_z = o.position_mm[2] + min(2 * o.half_extents_mm[2] - 15.0, 25.0)
+    grasp_z = grasp_height_mm(get_entry(o.catalog), o.position_mm[2])
     go(robot, o.position_mm[0] - x, o.position_mm[1] - y, 0.0)
     assert robot.execute(GripperStep(86.0), CancelToken()).status == "completed"
     go(robot, dz=grasp_z - z)
@@ -63,16 +67,20 @@ def test_pick_lift_hold_carry(robot: SimRobot, name: str) -> None:
 
 
 def test_release_into_basket(robot: SimRobot) -> None:
-    pick(robot, "cheese")
-    go(robot, dz=100.0)
+    z0 = pick(robot, "cheese")
     snap = robot.snapshot()
     b = snap.obj("basket")
+    go(robot, dz=2 * b.half_extents_mm[2] + 30.0 - z0)  # the box's bottom clears the basket's rim (a free body)
+    snap = robot.snapshot()
     x, y, _ = snap.tcp_pos_mm
     go(robot, b.position_mm[0] - x, b.position_mm[1] - y, 0.0)
     out = robot.execute(GripperStep(86.0), CancelToken())
     assert out.status == "completed" and not out.holding
     robot.execute(WaitStep(1.0), CancelToken())
     final = robot.snapshot()
-    assert final.is_inside("cheese", "basket"), final.obj("cheese")
+    inside = check_placement(final, simple_goal("cheese", "basket", "in", final))  # LIBERO's In(basket region)
+    assert inside.success, (inside.explain(), final.obj("cheese"))
     assert final.obj("cheese").at_rest and "basket" in final.obj("cheese").contacts
-    assert not final.is_inside("soup", "basket")
+    assert math.dist(final.obj("basket").position_mm[:2], b.position_mm[:2]) < 5.0  # not pushed aside
+    outside = check_placement(final, simple_goal("soup", "basket", "in", final))
+    assert not outside.inside and not outside.success, outside.explain()

@@ -61,6 +61,14 @@ def pick(robot: SimRobot, name: str, lift_mm: float = 80.0) -> None:
     go(robot, dz=lift_mm)
 
 
+def top_mm(snap: WorldSnapshot, name: str) -> float:
+    o = snap.obj(name)
+    return o.position_mm[2] + 2 * o.half_extents_mm[2]
+
+
+NEAR_MM = 60.0  # a tool height this far above an object's top is inside gripper_near's 80 mm
+
+
 def assert_valid_spot(snap: WorldSnapshot, name: str, old_xy: tuple[float, float],
                       tcp_xy: tuple[float, float] | None = None) -> None:
     """`tcp_xy`: where the tool was when the displacement fired (default: now)."""
@@ -80,9 +88,10 @@ def test_gripper_near_displaces_the_target_up_to_its_count(robot: SimRobot) -> N
     tracker = InterventionTracker([InterventionSpec(gripper_near("bbq_sauce"), displace("bbq_sauce"), 2)], seed=3)
     robot.add_control_hook(tracker.control_hook)
     old = robot.snapshot().obj("bbq_sauce").position_mm
-    go_to(robot, old[0], old[1], 300.0)  # right above it, but high: not yet
+    top = top_mm(robot.snapshot(), "bbq_sauce")
+    go_to(robot, old[0], old[1], 300.0)  # right above it, but high (its top is at 107 mm): not yet
     assert tracker.counts == (0,)
-    go(robot, dz=-100.0)  # tool at 200 mm, within 80 mm of its 130 mm top: fires during the descent
+    go(robot, dz=top + NEAR_MM - 300.0)  # within 80 mm of its top: fires during the descent
     fired = tracker.drain()
     assert len(fired) == 1 and tracker.counts == (1,) and tracker.triggered
     eff = fired[0].effect
@@ -96,7 +105,7 @@ def test_gripper_near_displaces_the_target_up_to_its_count(robot: SimRobot) -> N
     # a second approach, at the new spot, displaces it again; the third does not (count 2)
     for n in (2, 2):
         o = robot.snapshot().obj("bbq_sauce").position_mm
-        go_to(robot, o[0], o[1], 200.0)
+        go_to(robot, o[0], o[1], top + NEAR_MM)
         assert tracker.counts == (n,)
     assert len(tracker.history) == 2 and tracker.drain()[0].count == 2
     final = robot.snapshot()
@@ -179,7 +188,7 @@ def test_the_same_seed_gives_the_same_displacement() -> None:
             tracker = make_tracker(task, seed)
             r.add_control_hook(tracker.control_hook)
             o = r.snapshot().obj("bbq_sauce").position_mm
-            go_to(r, o[0], o[1], 190.0)
+            go_to(r, o[0], o[1], top_mm(r.snapshot(), "bbq_sauce") + NEAR_MM)
             (fired,) = tracker.drain()
             assert isinstance(fired.effect, DisplaceObject)
             spots.append((fired.effect.x_mm, fired.effect.y_mm, fired.effect.yaw_deg, fired.t_sim))
@@ -195,7 +204,8 @@ def test_prompt_shift_replaces_the_instruction_once_during_transport(task_id: st
         tracker = make_tracker(task, 0, on_fire=seen.append)
         r.add_control_hook(tracker.control_hook)
         before = r.snapshot()
-        pick(r, task.target)
+        # carried above the receiver's rim: a free-body basket (142 mm) would be pushed by a lower carry
+        pick(r, task.target, lift_mm=top_mm(before, task.receiver) + 30.0)
         assert tracker.counts == (0,)
         snap = r.snapshot()
         rec, tcp = snap.obj(task.receiver).position_mm, snap.tcp_pos_mm
@@ -218,7 +228,7 @@ def test_prompt_shift_of_the_target_fires_in_the_pre_grasp_approach() -> None:
         tracker = make_tracker(task, 2)
         r.add_control_hook(tracker.control_hook)
         o = r.snapshot().obj("bbq_sauce").position_mm
-        go_to(r, o[0], o[1], 190.0)
+        go_to(r, o[0], o[1], top_mm(r.snapshot(), "bbq_sauce") + NEAR_MM)
         effects = [f.effect for f in tracker.drain()]
         assert effects == [task.interventions[0].action]
         assert isinstance(effects[0], ReplaceInstruction) and effects[0].target == "chocolate_pudding"
@@ -228,7 +238,7 @@ def test_prompt_shift_of_the_target_fires_in_the_pre_grasp_approach() -> None:
 def test_poll_returns_what_fired(robot: SimRobot) -> None:
     tracker = InterventionTracker([InterventionSpec(gripper_near("cream_cheese"), displace("cream_cheese"))], seed=0)
     o = robot.snapshot().obj("cream_cheese").position_mm
-    go_to(robot, o[0], o[1], 100.0)
+    go_to(robot, o[0], o[1], top_mm(robot.snapshot(), "cream_cheese") + NEAR_MM)
     first = robot.run_on_sim_thread(tracker.poll)
     assert len(first) == 1 and isinstance(first[0], DisplaceObject)
     assert robot.run_on_sim_thread(tracker.poll) == []

@@ -17,7 +17,7 @@ import sim  # noqa: F401  (sets MUJOCO_GL)
 from harness.robot import CancelToken, GripperStep, TranslateStep, WaitStep
 from sim.armsim import ArmSim
 from sim.cameras import CameraRig
-from sim.catalog import CatalogEntry
+from sim.catalog import get_entry
 from sim.errors import SceneError, UnknownCatalogEntry
 from sim.gripper import MAX_GAP_M
 from sim.libero_assets import ASSET_DIR, COLLISION_GROUP, VISUAL_GROUP, add_object, get_model, model_names
@@ -213,8 +213,8 @@ def _arm_on_libero_table(model_name: str, x_mm: float = 450.0, y_mm: float = 0.0
     model = build_libero_spec([(model_name, "obj", x_mm, y_mm, 0.0)]).compile()
     bid = model.body("obj").id
     jnt = model.joint("obj/free").id
-    m = get_model(model_name)
-    entry = CatalogEntry(model_name, "object", (), (1.0, 1.0, 1.0, 1.0), m.mass_kg, tuple(s / 2 for s in m.size_mm))  # type: ignore[arg-type]
+    entry = get_entry(model_name)  # the catalog's entry for the model: held_by_contact counts graspable items only
+    assert entry.graspable and entry.asset == model_name
     item = SceneItem("obj", entry, bid, tuple(int(g) for g in np.nonzero(model.geom_bodyid == bid)[0]),
                      int(model.jnt_qposadr[jnt]), int(model.jnt_dofadr[jnt]), -1)
     scene = Scene(model=model, placements=(), items={"obj": item}, table_geom=model.geom("table").id)

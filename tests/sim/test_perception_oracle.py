@@ -10,7 +10,7 @@ from __future__ import annotations
 import json
 import math
 from collections.abc import Iterator
-from typing import Any
+from typing import Any, cast
 
 import numpy as np
 import pytest
@@ -33,6 +33,7 @@ from sim.oracle import Goal, ObjectView, OracleScene, OracleVLM
 from sim.oracle.noise import OracleNoise
 from sim.oracle.perception import grasp_height_mm
 from sim.tasks import get_task
+from sim.world import ObjectState, WorldSnapshot
 
 PICK = Subgoal(description="grasp the butter and lift it", target="butter", success_criterion="held",
                expects_holding=True)
@@ -41,8 +42,34 @@ PLACE = Subgoal(description="place the butter in the basket and release it", tar
 GOAL = Goal("put the butter in the basket", "butter", "basket", "in")
 
 
+class _PoseRead(AssertionError):
+    pass
+
+
+class _Named:
+    """A scene item as the instruction's words know it: which catalog model it is, and no more."""
+
+    def __init__(self, name: str) -> None:
+        self.entry = get_entry(name)
+
+    def __getattr__(self, attr: str) -> Any:
+        raise _PoseRead(f"the perception-mode Executor read the simulator ({attr} of a scene item)")
+
+
+class _NamesOnly:
+    """The simulator as the perception-mode Executor may see it: the items' names and catalog
+    models (prior knowledge: `akita_black_bowl_1` is a black bowl); any pose, the tool, the
+    gripper or the snapshot read through it fails the test."""
+
+    def __init__(self, names: tuple[str, ...]) -> None:
+        self.objects = {n: _Named(n) for n in names}
+
+    def __getattr__(self, attr: str) -> Any:
+        raise _PoseRead(f"the perception-mode Executor read the simulator ({attr})")
+
+
 def _no_scene() -> OracleScene:
-    raise AssertionError("the perception-mode Executor read the simulator")
+    return cast(OracleScene, _NamesOnly(("basket", "butter", "milk")))
 
 
 def _segmenter() -> Any:
@@ -231,11 +258,23 @@ def test_answers_spell_out_every_field_of_the_schema(oracle: OracleVLM) -> None:
 
 
 # ---- Verifier noise, settings ----------------------------------------------------------------
+def _world(objects: dict[str, ObjectView], tcp: tuple[float, float, float], holding: str | None) -> WorldSnapshot:
+    """The privileged snapshot the views come from (the Verifier's judge reads it)."""
+    states = {n: ObjectState(n, v.entry.name, v.entry.kind, v.pos_mm, (1.0, 0.0, 0.0, 0.0), v.yaw_deg, v.speed_mm_s,
+                             v.entry.half_extents_mm, v.touching_gripper, v.touching_gripper,
+                             frozenset({"robot"} if v.touching_gripper else {"table"}), v.entry.inner_half_mm,
+                             v.entry.floor_top_mm, v.entry.round_inner)
+              for n, v in objects.items()}
+    return WorldSnapshot(0.0, states, tcp, (180.0, 0.0, 0.0), 44.0, holding)
+
+
 def _verdict(noise: OracleNoise, holding: str | None) -> bool:
     base = _scene()
     butter = base.objects["butter"]
     lifted = ObjectView("butter", butter.entry, (300.0, 0.0, 80.0), 0.0, 0.0, True) if holding else butter
-    scene = OracleScene({**base.objects, "butter": lifted}, base.tcp_mm, base.finger_axis, 44.0, holding, 0.0)
+    objects = {**base.objects, "butter": lifted}
+    scene = OracleScene(objects, base.tcp_mm, base.finger_axis, 44.0, holding, 0.0,
+                        world=_world(objects, base.tcp_mm, holding))
     oracle = OracleVLM(lambda: scene, lambda: GOAL, _segmenter(), noise=noise)
     result = oracle.call(VLMRequest(role="verifier", messages=(), schema=VERIFIER.schema,
                                     inputs=VerifierInput(instruction=GOAL.instruction, subgoal=PICK)))

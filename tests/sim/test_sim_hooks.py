@@ -239,10 +239,20 @@ def test_observe_latest_does_not_wait_for_the_running_step() -> None:
 
 
 def test_overlapping_placements_are_rejected_by_name() -> None:
+    # the cheese (21 mm half width) 90 mm beside the tray's centre (83 mm half width): 14 mm into it
     with pytest.raises(SceneError, match=r"'cheese'.*'tray'.*overlap"):
-        build_scene([Placement("cream_cheese", "cheese", 420, 0), Placement("wooden_tray", "tray", 450, 150)])
+        build_scene([Placement("cream_cheese", "cheese", 420, 0), Placement("wooden_tray", "tray", 450, 90)])
     with pytest.raises(SceneError, match=r"'soup' .*'soup2'"):
         build_scene([("alphabet_soup", "soup", 420, 0, 0), ("alphabet_soup", "soup2", 470, 0, 0)])
-    # round items use their true radius: a soup can 27 mm + bowl 86 mm at 115 mm apart is fine
-    scene = build_scene([("alphabet_soup", "soup", 420, 0, 0), ("bowl", "bowl", 420, 115, 0)])
+    # round items use their true radius: a soup can 31 mm + black bowl 54 mm at 95 mm apart is fine
+    scene = build_scene([("alphabet_soup", "soup", 420, 0, 0), ("black_bowl", "bowl", 420, 95, 0)])
     assert set(scene.items) == {"soup", "bowl"}
+    # boxes are turned rectangles: two trays (297 x 166 mm) side by side 180 mm apart fit ...
+    scene = build_scene([("wooden_tray", "tray", 450, -90, 0), ("wooden_tray", "tray2", 450, 90, 0)])
+    assert set(scene.items) == {"tray", "tray2"}
+    # ... and one of them turned 90 deg reaches 149 mm towards the other: they overlap
+    with pytest.raises(SceneError, match=r"'tray'.*'tray2'.*overlap"):
+        build_scene([("wooden_tray", "tray", 450, -90, 0), ("wooden_tray", "tray2", 450, 90, 90)])
+    # what rests on something else overlaps its support by design
+    scene = build_scene([Placement("plate", "plate", 450, 0), Placement("black_bowl", "bowl", 450, 0, 0.0, 19.0, "plate")])
+    assert set(scene.items) == {"plate", "bowl"}

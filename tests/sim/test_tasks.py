@@ -4,14 +4,13 @@ seed per task in `make test`, seeds 0-4 in the `make test-all` sweep)."""
 from __future__ import annotations
 
 import json
-import math
 
 import pytest
 
 from server.cli import main
 from sim.catalog import get_entry
+from sim.scene import footprint_gap_mm
 from sim.tasks import TASKS, get_task, list_tasks
-from sim.tasks.layout import footprint_radius_mm
 
 TASK_IDS = sorted(TASKS)
 
@@ -19,19 +18,30 @@ TASK_IDS = sorted(TASKS)
 def test_registry_has_at_least_six_pick_and_place_tasks() -> None:
     assert len(list_tasks("pick_place")) >= 6
     for t in list_tasks():
-        assert get_entry(t.target).kind == "object" and get_entry(t.receiver).kind == "receiver"
+        if t.libero is None:  # target and receiver are catalog names (a bowl is a receiver one can pick up)
+            assert get_entry(t.target).graspable and get_entry(t.receiver).is_receiver, t.id
+            assert get_entry(t.target).kind == "object" or t.target == "black_bowl", t.id
+        else:  # instance names of the BDDL problem: the goal names an item or one of its regions
+            assert t.goal_tree is not None
+            assert any(t.target == i or t.target.startswith(i + "_") for i in t.items), t.id
 
 
 @pytest.mark.parametrize("task_id", TASK_IDS)
 def test_layouts_are_reproducible_and_do_not_overlap(task_id: str) -> None:
+    """As build_scene checks them: table-level footprints (turned rectangles, circles for round
+    things) do not overlap; what rests on something else names a support the layout places."""
     task = get_task(task_id)
     for seed in range(5):
         a, b = task.layout(seed), task.layout(seed)
         assert a == b
-        for i, p in enumerate(a):
-            for q in a[i + 1:]:
-                gap = math.hypot(p.x_mm - q.x_mm, p.y_mm - q.y_mm)
-                assert gap > footprint_radius_mm(p.catalog) + footprint_radius_mm(q.catalog)
+        assert {p.name for p in a} == set(task.items)
+        table = [p for p in a if p.on_table]
+        for i, p in enumerate(table):
+            for q in table[i + 1:]:
+                assert footprint_gap_mm(p, q) >= 0.0, (seed, p, q)
+        for p in a:
+            if not p.on_table:
+                assert p.support in task.items and p.z_mm > 0.0, (seed, p)
     assert task.layout(0) != task.layout(1)
 
 
