@@ -11,7 +11,10 @@ from __future__ import annotations
 
 import os
 
-from sim.cameras import IMAGE_SIZE_ENV
+try:
+    from sim.cameras import IMAGE_SIZE_ENV
+except ModuleNotFoundError:  # the harness-only run (tests/harness/test_without_mujoco.py) blocks sim
+    IMAGE_SIZE_ENV = "MOTORMIND_SIM_IMAGE_SIZE"
 
 TEST_IMAGE_SIZE = "320x240"
 os.environ.setdefault(IMAGE_SIZE_ENV, TEST_IMAGE_SIZE)
