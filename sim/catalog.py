@@ -93,35 +93,37 @@ class _Known:
 
 # Receiver regions measured from each model's collision boxes (x, y extents of the free space
 # between the walls; the top of the floor boxes); for rim grasps, the radius of the upper wall
-# boxes' centres about their mean and their thickness. Colours: the dominant colour of the look.
+# boxes' centres about their mean and their thickness. Colours: the median colour of the model's
+# rendered pixels in the front view (on the wood table, turned 90 deg), what the dashboard's
+# mirror draws and a colour-matching locator looks for.
 _KNOWN: dict[str, _Known] = {
-    "alphabet_soup": _Known("a can of alphabet soup with a red and white label", (0.80, 0.25, 0.20, 1), "body", "round"),
-    "bbq_sauce": _Known("a bottle of bbq sauce with a brown label", (0.40, 0.20, 0.10, 1), "body"),
-    "butter": _Known("a box of butter, blue and white", (0.85, 0.85, 0.90, 1), "body"),
-    "chocolate_pudding": _Known("a box of chocolate pudding, brown", (0.45, 0.28, 0.18, 1), "body"),
-    "cookies": _Known("a box of cookies, blue and red", (0.25, 0.35, 0.70, 1), "body"),
-    "cream_cheese": _Known("a box of cream cheese, blue and white", (0.55, 0.70, 0.90, 1), "body"),
-    "ketchup": _Known("a bottle of ketchup, red", (0.80, 0.10, 0.10, 1), "body"),
-    "milk": _Known("a carton of milk, white and blue", (0.92, 0.92, 0.95, 1), "body"),
-    "orange_juice": _Known("a carton of orange juice, orange", (0.95, 0.60, 0.15, 1), "body"),
-    "salad_dressing": _Known("a bottle of salad dressing, green label", (0.35, 0.60, 0.25, 1), "body"),
-    "tomato_sauce": _Known("a can of tomato sauce with a red label", (0.75, 0.20, 0.15, 1), "body", "round"),
-    "wine_bottle": _Known("a dark wine bottle", (0.15, 0.20, 0.12, 1), "body", "round"),
-    "ramekin": _Known("a white porcelain ramekin", (0.93, 0.92, 0.88, 1), "rim", "round", (33.0, 33.0), 7.0, True, 38.1, 5.2),
-    "porcelain_mug": _Known("a white porcelain mug", (0.93, 0.93, 0.93, 1), "rim", "round", rim_radius_mm=41.0, wall_mm=4.9),
-    "red_coffee_mug": _Known("a red coffee mug", (0.75, 0.12, 0.12, 1), "rim", "round", rim_radius_mm=33.1, wall_mm=6.9),
-    "white_yellow_mug": _Known("a white and yellow mug", (0.95, 0.90, 0.55, 1), "rim", "round", rim_radius_mm=42.5,
+    "alphabet_soup": _Known("a can of alphabet soup with a red and white label", (0.28, 0.27, 0.25, 1), "body", "round"),
+    "bbq_sauce": _Known("a bottle of bbq sauce with a brown label", (0.32, 0.11, 0.02, 1), "body"),
+    "butter": _Known("a box of butter, blue and white", (0.43, 0.3, 0.24, 1), "body"),
+    "chocolate_pudding": _Known("a box of chocolate pudding, brown", (0.31, 0.27, 0.25, 1), "body"),
+    "cookies": _Known("a box of cookies, blue and red", (0.36, 0.27, 0.17, 1), "body"),
+    "cream_cheese": _Known("a box of cream cheese, blue and white", (0.37, 0.38, 0.45, 1), "body"),
+    "ketchup": _Known("a bottle of ketchup, red", (0.36, 0.24, 0.18, 1), "body"),
+    "milk": _Known("a carton of milk, white and blue", (0.45, 0.3, 0.26, 1), "body"),
+    "orange_juice": _Known("a carton of orange juice, orange", (0.44, 0.31, 0.12, 1), "body"),
+    "salad_dressing": _Known("a bottle of salad dressing, green label", (0.29, 0.29, 0.22, 1), "body"),
+    "tomato_sauce": _Known("a can of tomato sauce with a red label", (0.27, 0.24, 0.19, 1), "body", "round"),
+    "wine_bottle": _Known("a dark wine bottle", (0.2, 0.19, 0.16, 1), "body", "round"),
+    "ramekin": _Known("a white porcelain ramekin", (0.72, 0.73, 0.73, 1), "rim", "round", (33.0, 33.0), 7.0, True, 38.1, 5.2),
+    "porcelain_mug": _Known("a white porcelain mug", (0.65, 0.65, 0.64, 1), "rim", "round", rim_radius_mm=41.0, wall_mm=4.9),
+    "red_coffee_mug": _Known("a red coffee mug", (0.52, 0.05, 0.05, 1), "rim", "round", rim_radius_mm=33.1, wall_mm=6.9),
+    "white_yellow_mug": _Known("a white and yellow mug", (0.65, 0.59, 0.3, 1), "rim", "round", rim_radius_mm=42.5,
                                wall_mm=8.2),
-    "black_bowl": _Known("a black bowl", (0.08, 0.08, 0.08, 1), "rim", "round", (38.0, 38.0), 3.0, True, 46.9, 2.6),
-    "red_bowl": _Known("a red bowl", (0.75, 0.15, 0.12, 1), "rim", "round", (28.0, 28.0), 4.0, True, 35.6, 1.9),
-    "white_bowl": _Known("a white bowl", (0.93, 0.93, 0.93, 1), "rim", "round", (28.0, 28.0), 4.0, True, 35.6, 1.9),
-    "plate": _Known("a white plate", (0.95, 0.95, 0.95, 1), None, "round", (58.0, 58.0), 18.9, True),
-    "basket": _Known("a woven basket", (0.70, 0.55, 0.35, 1), None, "box", (60.0, 57.0), 17.7),
-    "wooden_tray": _Known("a wooden tray", (0.60, 0.42, 0.25, 1), None, "box", (131.0, 76.0), 9.0),
-    "wine_rack": _Known("a wooden wine rack", (0.45, 0.28, 0.15, 1)),
-    "wooden_cabinet": _Known("a wooden cabinet with three drawers", (0.40, 0.26, 0.15, 1), None, "box", (100.0, 75.0),
+    "black_bowl": _Known("a black bowl", (0.06, 0.06, 0.07, 1), "rim", "round", (38.0, 38.0), 3.0, True, 46.9, 2.6),
+    "red_bowl": _Known("a red bowl", (0.65, 0.11, 0.09, 1), "rim", "round", (28.0, 28.0), 4.0, True, 35.6, 1.9),
+    "white_bowl": _Known("a white bowl", (0.8, 0.8, 0.78, 1), "rim", "round", (28.0, 28.0), 4.0, True, 35.6, 1.9),
+    "plate": _Known("a white plate", (1.0, 1.0, 1.0, 1), None, "round", (58.0, 58.0), 18.9, True),
+    "basket": _Known("a woven basket", (0.5, 0.41, 0.28, 1), None, "box", (60.0, 57.0), 17.7),
+    "wooden_tray": _Known("a wooden tray", (0.47, 0.31, 0.16, 1), None, "box", (131.0, 76.0), 9.0),
+    "wine_rack": _Known("a wooden wine rack", (0.82, 0.67, 0.52, 1)),
+    "wooden_cabinet": _Known("a wooden cabinet with three drawers", (0.18, 0.16, 0.14, 1), None, "box", (100.0, 75.0),
                              218.4),  # things go on its top (LIBERO's top_side)
-    "flat_stove": _Known("a flat electric stove with a knob", (0.25, 0.25, 0.27, 1)),
+    "flat_stove": _Known("a flat electric stove with a knob", (0.38, 0.38, 0.38, 1)),
 }
 
 

@@ -105,7 +105,8 @@ class TaskEnv:
             snap = self.robot.snapshot()
             return oracle_scene(snap, self._judge(snap))
 
-        return OracleVLM(scene, lambda: self.goal, self.robot.segmentation, noise=noise, seed=self.seed, mode=mode)
+        return OracleVLM(scene, lambda: self.goal, self.robot.segmentation, noise=noise, seed=self.seed, mode=mode,
+                         catalog={n: item.entry for n, item in self.robot.scene.items.items()})
 
     def success(self) -> GoalCheck:
         """The task's predicate: a LIBERO task's BDDL goal, unless an instruction change set
