@@ -67,6 +67,13 @@ def label_matches(requested: str, label: str) -> bool:
     return set(want) <= set(got) or set(got) <= set(want)
 
 
+def same_words(requested: str, label: str) -> bool:
+    """Whether a label names the requested target with exactly its words (articles, case,
+    underscores and word order aside)."""
+    want = _words(requested)
+    return bool(want) and set(want) == set(_words(label))
+
+
 def projection_matrix(cam: CameraModel) -> NDArray[np.float64]:
     """3x4 P = K [R | t] mapping base-frame millimetres to pixels (pose is base <- camera)."""
     world_to_cam = np.linalg.inv(cam.pose)

@@ -12,7 +12,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
-from harness.grounding import Box, TargetEstimate, label_matches, locate
+from harness.grounding import Box, TargetEstimate, label_matches, locate, same_words
 from harness.roles.inputs import TargetView
 from harness.roles.locator import Detections
 from harness.state import CameraModel, Observation, Vec3
@@ -28,13 +28,17 @@ class LocatorReading:
 
 def split_detections(target: str, detections: Detections, cameras: dict[str, CameraModel]) -> LocatorReading:
     """The requested target's box per camera (the first box whose label names it) and the
-    labels of everything else the Locator reported."""
+    labels of everything else the Locator reported. When some box carries the target's own words
+    exactly, only such boxes count: a label with fewer words then names something else (the
+    "wooden cabinet 1" around its "wooden cabinet 1 cabinet middle" drawer, in a view that does
+    not see the drawer)."""
     mine: dict[str, Box] = {}
     others: list[str] = []
+    exact = any(d.camera in cameras and same_words(target, d.label) for d in detections.detections)
     for d in detections.detections:
         if d.camera not in cameras:
             continue
-        if label_matches(target, d.label):
+        if label_matches(target, d.label) and (not exact or same_words(target, d.label)):
             mine.setdefault(d.camera, d.box)
         elif d.label not in others:
             others.append(d.label)

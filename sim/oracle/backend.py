@@ -32,7 +32,8 @@ from harness.vlm.jsonparse import JSONExtractionError, extract_json_object
 from harness.vlm.protocol import T, VLMRequest, VLMResult
 from sim.cameras import FIXED_CAMERAS
 from sim.catalog import CatalogEntry, get_entry, part_entry
-from sim.oracle import perception, roles
+from sim.errors import UnknownCatalogEntry
+from sim.oracle import fixture_policy, perception, roles
 from sim.oracle.noise import NoiseSource, OracleNoise
 from sim.oracle.policy import pick, place
 from sim.oracle.view import OracleScene
@@ -65,7 +66,7 @@ class OracleVLM:
 
     def __init__(self, scene: Callable[[], OracleScene], goal: Callable[[], Goal],
                  segment: roles.Segmenter | None = None, noise: OracleNoise | None = None, seed: int = 0,
-                 mode: OracleMode = "perception") -> None:
+                 mode: OracleMode = "perception", catalog: dict[str, CatalogEntry] | None = None) -> None:
         if mode not in ORACLE_MODES:
             raise VLMError(f"unknown oracle mode {mode!r}; valid: {', '.join(ORACLE_MODES)}")
         if mode == "perception" and segment is None:
@@ -73,12 +74,16 @@ class OracleVLM:
         self.mode: OracleMode = mode
         self.model = f"oracle ({'perception: boxes from renders' if mode == 'perception' else 'privileged simulator state'})"
         self._scene, self._goal, self._segment = scene, goal, segment
+        # scene instance -> catalog model, fixed when the scene is built: what the instruction's
+        # words name, without a pose in reach (None: looked up in each snapshot)
+        self._catalog = catalog
         self.noise = noise or OracleNoise()
         self._rng = NoiseSource(self.noise, seed)
         self._watch = roles.SceneWatch()
         self._lock = threading.Lock()
         self._approach: str | None = None  # the object the current approach goes for (wrong_target noise)
         self._located: dict[str, dict[str, list[float]]] = {}  # perception mode: last fixed-view boxes per target
+        self._fixtures = fixture_policy.FixtureExecutor()  # perception mode: drawers, the knob, pushes
         self.injected: dict[str, int] = {}
         self._handlers: dict[str, Callable[[VLMRequest[Any]], dict[str, Any]]] = {
             "planner": self._plan, "replanner": self._plan, "executor": self._execute, "verifier": self._verify,
@@ -120,6 +125,9 @@ class OracleVLM:
     def _plan(self, request: VLMRequest[Any]) -> dict[str, Any]:
         g = self._goal()
         scene = self._scene() if request.role == "replanner" else None
+        fixture = fixture_policy.plan(g.instruction, g.target, g.receiver, g.relation, scene or self._scene())
+        if fixture is not None:  # an articulation, a drawer to open first, a push
+            return fixture
         return roles.plan(g.target, g.receiver, g.relation, scene)
 
     def _execute(self, request: VLMRequest[Any]) -> dict[str, Any]:
@@ -145,6 +153,9 @@ class OracleVLM:
         """The Executor from the request's inputs only; the goal says which object the
         instruction names (its catalog size is prior knowledge), never where it is."""
         g = self._goal()
+        if fixture_policy.acts_on(inputs.subgoal):
+            held = self._entry(g.target) if inputs.subgoal.expects_holding is not None else None
+            return self._fixtures.propose(inputs, self._scene(), held)
         obj = self._entry(g.target)
         expects = inputs.subgoal.expects_holding
         if expects is False:
@@ -158,12 +169,19 @@ class OracleVLM:
     def _entry(self, name: str) -> CatalogEntry:
         """What the instruction's words name: the catalog model of a scene instance
         (`akita_black_bowl_1` is a black bowl), as a person knows what a ketchup bottle is."""
-        objects = self._scene().objects
-        if name in objects:
-            return objects[name].entry
-        owner = max((n for n in objects if name.startswith(n + "_")), key=len, default=None)
-        if owner is not None:  # a fixture's part: the stove's burner
-            return part_entry(objects[owner].entry.asset, name[len(owner) + 1:])
+        if self._catalog is None:  # built without the scene's names: look them up in the snapshot
+            objects = self._scene().objects
+            catalog = {n: o.entry for n, o in objects.items()}
+        else:
+            catalog = self._catalog
+        if name in catalog:
+            return catalog[name]
+        owner = max((n for n in catalog if name.startswith(n + "_")), key=len, default=None)
+        if owner is not None:  # a fixture's part (the stove's burner) or region: the part, else the fixture
+            try:
+                return part_entry(catalog[owner].asset, name[len(owner) + 1:])
+            except UnknownCatalogEntry:
+                return catalog[owner]
         return get_entry(name)
 
     def _approach_target(self, scene: OracleScene, g: Goal) -> str:
@@ -206,6 +224,9 @@ class OracleVLM:
     def _true_verdict(self, inputs: VerifierInput) -> dict[str, Any]:
         g, scene = self._goal(), self._scene()
         sub = inputs.subgoal
+        articulated = fixture_policy.articulation_verdict(scene, sub, g.instruction)
+        if articulated is not None:  # a drawer opened, the knob turned: the articulation's own state
+            return articulated
         check = scene.placement(g.target, g.receiver, g.relation)
         human = g.target.replace("_", " ")
         if sub is None or sub.expects_holding is None:
