@@ -83,16 +83,22 @@ def test_noisy_oracle_run_reports_its_noise(capsys: pytest.CaptureFixture[str]) 
 
 
 def test_an_episode_replays_from_its_own_event_log(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
-    """Every model exchange is in the episode's events, so any stored episode can be replayed."""
+    """Every model exchange is in the episode's events, so any stored episode can be replayed.
+
+    Both runs use the sync schedule: with the concurrent Monitor, when its alerts land decides
+    when the harness asks the Locator again, so a replay can ask once more than the recording
+    holds (seen on the LIBERO scenes' slower renders); the sync schedule makes the order of calls
+    a function of the answers alone."""
+    from harness.config import EpisodeConfig
     from sim.env import TaskEnv
     from sim.tasks import get_task
 
     events: list = []
     with TaskEnv(get_task("put_butter_in_basket"), seed=4) as env:
-        first = env.run_episode(sinks=[events.append])
+        first = env.run_episode(EpisodeConfig(schedule="sync"), sinks=[events.append])
     log = tmp_path / "events.jsonl"
     log.write_text("\n".join(e.model_dump_json() for e in events))
     assert main(["run", "put_butter_in_basket", "--seed", "4", "--backend", "replay", "--replay-from", str(log),
-                 "--json", "--quiet"]) == 0
+                 "--schedule", "sync", "--json", "--quiet"]) == 0
     second = _last_json(capsys)
     assert second["success"] and first["success"] and second["cycles"] == first["cycles"]
