@@ -34,6 +34,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from sim.errors import SceneError
+from sim.tasks.predicates import RegionBox
 
 DRAWER_LEVELS: tuple[str, ...] = ("top", "middle", "bottom")
 DRAWER_OPEN_Q_M = -0.14  # LIBERO: open when qpos < this
@@ -41,8 +42,6 @@ DRAWER_CLOSED_Q_M = 0.0  # LIBERO: closed when qpos > this
 KNOB_JOINT = "button"
 KNOB_ON_RAD = 0.5  # LIBERO: on when qpos >= this
 KNOB_OFF_RAD = 0.0  # LIBERO: off when qpos < this
-IN_BOX_Z_SLACK_MM = 10.0
-ON_BELOW_MM, ON_ABOVE_MM = 5.0, 100.0
 
 
 def _joint(model: mujoco.MjModel, name: str) -> int:
@@ -122,26 +121,28 @@ def site_half_size_mm(model: mujoco.MjModel, site: str) -> NDArray[np.float64]:
     return model.site_size[_site(model, site)] * 1000.0
 
 
-def in_site_region(model: mujoco.MjModel, data: mujoco.MjData, point_mm: object, site: str) -> bool:
-    """LIBERO's SiteObject.in_box: `point_mm` (world) within |R @ size| of the site's centre on
-    every world axis, the lower z bound 10 mm lower."""
+def site_region(model: mujoco.MjModel, data: mujoco.MjData, site: str, name: str | None = None,
+                owner: str | None = None) -> RegionBox:
+    """A box site as the predicates' region (sim.tasks.predicates.RegionBox), at the current state."""
     pos, rot = site_pose(model, data, site)
-    half = np.abs(rot @ site_half_size_mm(model, site))
-    lo, hi = pos - half, pos + half
-    lo[2] -= IN_BOX_Z_SLACK_MM
-    p = np.asarray(point_mm, float)
-    return bool(np.all(p > lo) and np.all(p < hi))
+    half = site_half_size_mm(model, site)
+    return RegionBox(name or site, (float(pos[0]), float(pos[1]), float(pos[2])),
+                     tuple(tuple(float(v) for v in row) for row in rot), (float(half[0]), float(half[1]), float(half[2])),
+                     owner=owner)
+
+
+def in_site_region(model: mujoco.MjModel, data: mujoco.MjData, point_mm: object, site: str) -> bool:
+    """LIBERO's SiteObject.in_box (`RegionBox.contains`): `point_mm` (world) within |R @ size| of the
+    site's centre on every world axis, the lower z bound 10 mm lower."""
+    return site_region(model, data, site).contains(np.asarray(point_mm, float))
 
 
 def on_site_region(model: mujoco.MjModel, data: mujoco.MjData, point_mm: object, site: str) -> bool:
-    """LIBERO's SiteObject.under (On a site surface such as the cabinet's top_side): the point's
-    offset in the site's frame within its half size in x and y, and from size_z - 5 mm to
-    size_z + 100 mm above its centre. (LIBERO multiplies the offset by the site matrix rather than
-    its transpose; for its upright sites both agree.)"""
-    pos, rot = site_pose(model, data, site)
-    half = site_half_size_mm(model, site)
-    d = rot.T @ (np.asarray(point_mm, float) - pos)
-    return bool(half[2] - ON_BELOW_MM < d[2] < half[2] + ON_ABOVE_MM and np.all(np.abs(d[:2]) < half[:2]))
+    """LIBERO's SiteObject.under (`RegionBox.under`; On a site surface such as the cabinet's
+    top_side): the point's offset in the site's frame within its half size in x and y, and from
+    size_z - 5 mm to size_z + 100 mm above its centre. (LIBERO multiplies the offset by the site
+    matrix rather than its transpose; for its upright sites both agree.)"""
+    return site_region(model, data, site).under(np.asarray(point_mm, float))
 
 
 def handle_box_mm(model: mujoco.MjModel, data: mujoco.MjData, instance: str,

@@ -131,21 +131,16 @@ def build_snapshot(sim: ArmSim) -> WorldSnapshot:
 
 def _regions(sim: ArmSim) -> dict[str, RegionBox]:
     """Every box site `<instance>/<site>` of a scene item, as a region named as LIBERO names it."""
-    from sim.tasks.predicates import RegionBox
+    from sim.fixtures import site_region
 
-    m, d = sim.model, sim.data
+    m = sim.model
     out: dict[str, RegionBox] = {}
     for k in range(m.nsite):
         name = m.site(k).name
         inst, _, site = name.partition("/")
         if not site or inst not in sim.scene.items or int(m.site_type[k]) != int(mujoco.mjtGeom.mjGEOM_BOX):
             continue
-        c = d.site_xpos[k] * 1000.0
-        rot = d.site_xmat[k].reshape(3, 3)
-        out[f"{inst}_{site}"] = RegionBox(f"{inst}_{site}", (float(c[0]), float(c[1]), float(c[2])),
-                                          tuple(tuple(float(v) for v in row) for row in rot),
-                                          tuple(float(v) * 1000.0 for v in m.site_size[k]),  # type: ignore[arg-type]
-                                          owner=inst)
+        out[f"{inst}_{site}"] = site_region(m, sim.data, name, f"{inst}_{site}", owner=inst)
     return out
 
 
