@@ -10,16 +10,17 @@ from dataclasses import dataclass
 
 from sim.bddl.mapping import AllOf, AnyOf, GoalSpec, GoalTree, NoneOf
 from sim.catalog import get_entry
+from sim.fixtures import DRAWER_CLOSED_Q_M, DRAWER_LEVELS, DRAWER_OPEN_Q_M, KNOB_JOINT, KNOB_OFF_RAD, KNOB_ON_RAD
 from sim.tasks.predicates import PlacementCheck, RegionBox, in_region, on_object, on_region, receiver_inside
 from sim.world import WorldSnapshot
 
-DRAWER_JOINTS = {"top_region": "top_level", "middle_region": "middle_level", "bottom_region": "bottom_level"}
+DRAWER_JOINTS = {f"{level}_region": f"{level}_level" for level in DRAWER_LEVELS}
 """A cabinet drawer region -> its slide joint."""
 ARTICULATION: dict[str, dict[str, tuple[str, float]]] = {
     # LIBERO's WoodenCabinet: open when the slide is below -0.14 m, closed above 0.0 m (range -0.16..0.01)
-    "wooden_cabinet": {"open": ("<", -0.14), "closed": (">", 0.0)},
+    "wooden_cabinet": {"open": ("<", DRAWER_OPEN_Q_M), "closed": (">", DRAWER_CLOSED_Q_M)},
     # LIBERO's FlatStove: on at a knob angle of 0.5 rad or more, off below 0.0 rad (range -0.005..2.1)
-    "flat_stove": {"on": (">=", 0.5), "off": ("<", 0.0)},
+    "flat_stove": {"on": (">=", KNOB_ON_RAD), "off": ("<", KNOB_OFF_RAD)},
 }
 
 
@@ -64,14 +65,19 @@ def check_placement(snap: WorldSnapshot, spec: GoalSpec, workspace: dict[str, Re
     return on_region(obj.body(), region) if spec.relation == "on" else in_region(obj.body(), region)
 
 
+def articulation_joint(subject: str) -> tuple[str, str]:
+    """(fixture instance, joint name `<instance>/<joint>`) that a BDDL articulation subject reads:
+    a drawer region's slide (`wooden_cabinet_1_top_region`), else the fixture's knob (`flat_stove_1`)."""
+    for site, joint in DRAWER_JOINTS.items():
+        if subject.endswith("_" + site):
+            owner = subject[: -len(site) - 1]
+            return owner, f"{owner}/{joint}"
+    return subject, f"{subject}/{KNOB_JOINT}"
+
+
 def articulation_state(snap: WorldSnapshot, subject: str) -> tuple[str, float, str]:
     """(fixture model, joint value, joint name) of a drawer region or a switchable fixture."""
-    owner, joint = subject, "button"
-    for site, j in DRAWER_JOINTS.items():
-        if subject.endswith("_" + site):
-            owner, joint = subject[: -len(site) - 1], j
-            break
-    name = f"{owner}/{joint}"
+    owner, name = articulation_joint(subject)
     if name not in snap.joints:
         raise ValueError(f"{subject!r}: no joint {name!r} in the scene; fixture joints: {', '.join(sorted(snap.joints))}")
     return snap.obj(owner).catalog, snap.joints[name], name

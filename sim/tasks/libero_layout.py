@@ -89,16 +89,9 @@ open below -0.14 m, closed above 0; the stove is on from 0.5 rad, off below 0)."
 
 def initial_joints(task: MappedTask) -> dict[str, float]:
     """`<instance>/<joint>` -> value for the task's `(:init (Open ...))` and the like."""
-    from sim.tasks.judge import DRAWER_JOINTS
+    from sim.tasks.judge import articulation_joint
 
-    out: dict[str, float] = {}
-    for st in task.init_states:
-        owner, joint = st.subject, "button"
-        for site, j in DRAWER_JOINTS.items():
-            if st.subject.endswith("_" + site):
-                owner, joint = st.subject[: -len(site) - 1], j
-        out[f"{owner}/{joint}"] = INIT_JOINT[st.predicate]
-    return out
+    return {articulation_joint(st.subject)[1]: INIT_JOINT[st.predicate] for st in task.init_states}
 
 
 def _joint_shift(model: str, site: str, joints: dict[str, float], instance: str) -> NDArray[np.float64]:
