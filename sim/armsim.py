@@ -19,7 +19,7 @@ from sim.cameras import CameraRig
 from sim.errors import SimError
 from sim.gripper import FINGER_JOINTS, FINGER_TRAVEL_M, GRIP_ACTUATORS, PAD_NAMES
 from sim.ik import DiffIK
-from sim.scene import Scene
+from sim.scene import Scene, subtree_bodies
 from sim.xarm6 import HOME_JOINTS_DEG, JOINT_NAMES
 
 CONTROL_DT = 0.05
@@ -83,9 +83,7 @@ class ArmSim:
                     continue
                 part = len(names)
                 names.append(f"{name}_{bname.split('/', 1)[1]}")
-                bodies = [b] + [c for c in range(b + 1, m.nbody) if m.body(c).name.startswith(bname + "/")
-                                or int(m.body_parentid[c]) == b]
-                seg[np.isin(m.geom_bodyid, bodies)] = part
+                seg[np.isin(m.geom_bodyid, subtree_bodies(m, b))] = part
         return tuple(names), seg
 
     # ---- setup -------------------------------------------------------------------------------

@@ -12,7 +12,7 @@ length, y across, z up, origin at the centre of its footprint, bottom at z = 0).
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field, fields, replace
 from functools import cache
 from typing import TYPE_CHECKING, Literal
 
@@ -132,8 +132,8 @@ def _entry(name: str) -> CatalogEntry:
     k = _KNOWN.get(name) or _Known(m.description, (0.7, 0.7, 0.7, 1.0), "body" if m.kind == "object" else None)
     kind: Kind = "fixture" if m.kind == "fixture" else ("object" if m.kind == "object" else "receiver")
     half = (m.size_mm[0] / 2, m.size_mm[1] / 2, m.size_mm[2] / 2)
-    return CatalogEntry(name, kind, k.rgba, m.mass_kg, half, k.description, k.grasp, k.shape, k.inner_half_mm,
-                        k.floor_top_mm, k.round_inner, k.rim_radius_mm, k.wall_mm, m.stand_in)
+    return CatalogEntry(name=name, kind=kind, mass_kg=m.mass_kg, half_extents_mm=half, stand_in=m.stand_in,
+                        **{f.name: getattr(k, f.name) for f in fields(k)})
 
 
 @cache
