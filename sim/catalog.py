@@ -142,11 +142,12 @@ def _catalog() -> dict[str, CatalogEntry]:
 
 
 CATALOG: dict[str, CatalogEntry] = _catalog()
+_VARIANTS: dict[str, CatalogEntry] = {}  # `<model>@<look>`, made on demand by variant_entry; CATALOG stays the models
 
 
 def get_entry(name: str) -> CatalogEntry:
     try:
-        return CATALOG[name]
+        return CATALOG[name] if name in CATALOG else _VARIANTS[name]
     except KeyError:
         raise UnknownCatalogEntry(f"unknown catalog entry {name!r}; valid: {', '.join(sorted(CATALOG))}") from None
 
@@ -169,21 +170,21 @@ def part_entry(model: str, part: str) -> CatalogEntry:
 
 
 def variant_entry(model: str, look: ObjectLook | None) -> CatalogEntry:
-    """The entry of `model` built with `look` (a LIBERO-PRO object variant), registered under
-    `<model>@<look name>`: its lengths scaled by the look's scale (its mass kept, as the look's)."""
+    """The entry of `model` built with `look` (a LIBERO-PRO object variant), known to get_entry as
+    `<model>@<look name>` (CATALOG itself lists the converted models only): its lengths scaled by the look's scale (its mass kept, as the look's)."""
     base = get_entry(model)
     if look is None:
         return base
     name = f"{model}@{look.name}"
-    if name not in CATALOG:
+    if name not in _VARIANTS:
         k = look.scale
-        CATALOG[name] = replace(
+        _VARIANTS[name] = replace(
             base, name=name, model=base.asset, look=look,
             half_extents_mm=tuple(v * k for v in base.half_extents_mm),  # type: ignore[arg-type]
             inner_half_mm=None if base.inner_half_mm is None else (base.inner_half_mm[0] * k, base.inner_half_mm[1] * k),
             floor_top_mm=base.floor_top_mm * k, rim_radius_mm=base.rim_radius_mm * k, wall_mm=base.wall_mm * k,
             rgba=look.rgba if look.rgba is not None and look.paint else base.rgba)
-    return CATALOG[name]
+    return _VARIANTS[name]
 
 
 OBJECT_NAMES: tuple[str, ...] = tuple(n for n, e in CATALOG.items() if e.kind == "object")

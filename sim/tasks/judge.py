@@ -80,7 +80,7 @@ def articulation_state(snap: WorldSnapshot, subject: str) -> tuple[str, float, s
     owner, name = articulation_joint(subject)
     if name not in snap.joints:
         raise ValueError(f"{subject!r}: no joint {name!r} in the scene; fixture joints: {', '.join(sorted(snap.joints))}")
-    return snap.obj(owner).catalog, snap.joints[name], name
+    return get_entry(snap.obj(owner).catalog).asset, snap.joints[name], name  # a variant reads as its model
 
 
 def check_articulation(snap: WorldSnapshot, spec: GoalSpec) -> tuple[bool, str]:

@@ -88,3 +88,16 @@ def test_goal_trees_judge_regions_and_articulations() -> None:
         env.robot.run_on_sim_thread(turn)
         check = env.success()
         assert check.success and "LIBERO: >= 0.5" in check.explain(), check.explain()
+
+
+def test_a_recoloured_cabinet_is_judged_as_a_cabinet() -> None:
+    """An object variant of a fixture (LIBERO-PRO's yellow cabinet) keeps its model's articulation
+    thresholds, and variant entries stay out of the catalog's list of models."""
+    from sim.catalog import CATALOG
+    from sim.tasks.perturbed import perturbed_task
+
+    task = perturbed_task(get_task("open_the_middle_drawer_of_the_cabinet"), "object:0")
+    with TaskEnv(task, seed=0) as env:
+        check = env.success()
+    assert not check.success and "LIBERO: < -0.14" in check.explain(), check.explain()
+    assert all("@" not in name for name in CATALOG)
