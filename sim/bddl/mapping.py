@@ -82,6 +82,20 @@ SUITES = ("libero_spatial", "libero_object", "libero_goal")
 REACH_MIN_MM = 200.0
 REACH_MAX_MM = 650.0
 
+FIXTURE_REACH_POINTS_MM: dict[str, tuple[tuple[float, float], ...]] = {
+    # the knob's hinge (measured: sim.fixtures.knob_position_mm, 96.5 mm along the model's -x),
+    # with the 30 mm its fingers sweep while turning it
+    "flat_stove": ((-126.5, 0.0), (-66.5, 0.0), (-96.5, -30.0), (-96.5, 30.0)),
+    # the drawers' handle bar (sim.fixtures.handle_position_mm, 109.8 mm along -y, 6.7 mm along -x),
+    # closed and pulled 160 mm out (sim.oracle.skills.open_drawer), 40 mm either side of its centre
+    "wooden_cabinet": ((-46.7, -109.8), (33.3, -109.8), (-46.7, -269.8), (33.3, -269.8)),
+}
+"""Points of a fixture (model frame, mm, x/y at zero yaw) that the gripper must reach to work it:
+where a task's goal works a fixture (Open, Close, TurnOn, TurnOff), these must lie inside the
+envelope and the reach too, not only its origin (a knob the arm cannot touch makes "turn on the
+stove" impossible whatever the origin's margin). A fixture that is only scenery or a surface
+(the bowl on the stove) needs its origin's region alone."""
+
 
 @dataclass(frozen=True)
 class WorkspaceTransform:
@@ -106,8 +120,11 @@ class WorkspaceTransform:
 # with the widest margin (a grid search over yaw, dx, dy; test_bddl checks each file fits).
 FLOOR_TRANSFORM = WorkspaceTransform(0.0, 445.0, 0.0, "libero_object's floor layout: LIBERO's Panda stands "
                                      "600 mm behind the floor origin, the xArm6 445 mm")
-TABLE_TRANSFORM = WorkspaceTransform(0.0, 575.0, 60.0, "libero_goal's table layout: LIBERO's Panda stands "
-                                     "660 mm behind the table centre, the xArm6 575 mm (60 mm to the right)")
+TABLE_TRANSFORM = WorkspaceTransform(
+    -31.0, 525.0, -170.0, "libero_goal's table layout: LIBERO's Panda stands 660 mm behind the table centre, "
+    "with the stove beside it; moved straight in (x + 575 mm), the stove's knob lay at x ~ 60 mm, inside the "
+    "base's keep-out (x >= 150 mm): turned -31 deg so the knob, the drawers pulled out and every region fit "
+    "(3 mm margin, the widest of a grid search, scripts/fit_workspace_transform.py)")
 SPATIAL_TABLE_TRANSFORM = WorkspaceTransform(
     26.5, 472.5, 110.0, "libero_spatial's table layout spans 560 x 610 mm of object centres, more than a "
     "translation fits in the tool-down reach (34 mm short): turned 26.5 deg so it lies along the reach")
@@ -314,8 +331,9 @@ def _known_models() -> tuple[str, ...]:
 
 class _Mapper:
     def __init__(self, problem: BddlProblem, suite: str | None, transform: WorkspaceTransform | None,
-                 envelope: SafetyEnvelope) -> None:
+                 envelope: SafetyEnvelope, refuse_unreachable: bool = True) -> None:
         self.p = problem
+        self.refuse_unreachable = refuse_unreachable
         self.src = problem.source
         key = problem.problem_name.lower()
         if key not in ARENAS:
@@ -358,7 +376,7 @@ class _Mapper:
                                     f"(:ranges ...) applies only to regions of {self.workspace!r}")
         return FixtureRegion(r.full_name, r.target, r.name, sites[r.name])
 
-    def workspace_region(self, r: Region, used: bool) -> WorkspaceRegion:
+    def workspace_region(self, r: Region, used: bool, fixture_model: str | None = None) -> WorkspaceRegion:
         if not r.ranges:
             raise self.fail(r.line, f"region {r.full_name!r} on {self.workspace!r} has no (:ranges ((x0 y0 x1 y1)))")
         t = self.transform
@@ -366,11 +384,20 @@ class _Mapper:
         halves = tuple((500.0 * (rect.x1 - rect.x0), 500.0 * (rect.y1 - rect.y0)) for rect in r.ranges)
         corners = tuple(tuple(t.point(x, y) for x, y in rect.corners) for rect in r.ranges)
         yaw = None if r.yaw_rotation is None else tuple(math.degrees(v) + t.yaw_deg for v in r.yaw_rotation)
-        margin, (wx, wy) = min((self.corner_margin(x, y), (x, y)) for rect in corners for x, y in rect)
-        if used and margin < 0:
+        points = [p for rect in corners for p in rect]
+        what = "corner"
+        reach = FIXTURE_REACH_POINTS_MM.get(fixture_model or "", ())
+        if reach:
+            what = f"a point the gripper must reach on {fixture_model} (its knob or handles)"
+            for fyaw in (yaw or (t.yaw_deg,)):
+                c, s = math.cos(math.radians(fyaw)), math.sin(math.radians(fyaw))
+                points += [(x + c * px - s * py, y + s * px + c * py) for x, y in points[:4 * len(corners)]
+                           for px, py in reach]
+        margin, (wx, wy) = min((self.corner_margin(x, y), (x, y)) for x, y in points)
+        if used and margin < 0 and self.refuse_unreachable:
             env = self.envelope
             raise self.fail(r.line, f"region {r.full_name!r} falls outside what the xArm6 reaches with the "
-                                    f"tool pointing down: corner ({wx:.0f}, {wy:.0f}) mm, {math.hypot(wx, wy):.0f} mm "
+                                    f"tool pointing down: {what} ({wx:.0f}, {wy:.0f}) mm, {math.hypot(wx, wy):.0f} mm "
                                     f"from the base, after {t.describe()}; valid: x {env.x_mm[0]:g}..{env.x_mm[1]:g} mm, "
                                     f"y {env.y_mm[0]:g}..{env.y_mm[1]:g} mm (the safety envelope), "
                                     f"{REACH_MIN_MM:g}..{REACH_MAX_MM:g} mm from the base")
@@ -411,7 +438,13 @@ class _Mapper:
             if r.target != self.workspace:
                 fixture_regions[r.full_name] = self.fixture_region(r)
         used = {a for atom in (*p.init, *p.goal_atoms) for a in atom.args}
-        regions = [self.workspace_region(r, r.full_name in used) for r in p.regions if r.target == self.workspace]
+        goal = self.goal(p.goal, fixture_regions)
+        worked = {fixture_regions[g.subject].owner if g.subject in fixture_regions else g.subject
+                  for g in goal_specs(goal) if g.relation == "articulation"}
+        fixture_at = {atom.args[1]: MODEL_NAMES.get(self.instances[atom.args[0]].category)
+                      for atom in p.init if atom.predicate in ("On", "In") and atom.args[0] in worked}
+        regions = [self.workspace_region(r, r.full_name in used, fixture_at.get(r.full_name))
+                   for r in p.regions if r.target == self.workspace]
         margin = min((r.reach_margin_mm for r in regions if r.used), default=math.inf)
         placements: list[InitPlacement] = []
         states: list[InitState] = []
@@ -430,7 +463,6 @@ class _Mapper:
             n = placed.count(name)
             if n != 1:
                 raise self.fail(0, f"{name!r} needs exactly one placement (On/In ...) in (:init ...), found {n}")
-        goal = self.goal(p.goal, fixture_regions)
         return MappedTask(
             source=self.src, suite=self.suite, problem_name=p.problem_name, instruction=p.language, arena=self.arena,
             workspace=self.workspace, transform=self.transform, fixtures=fixtures, objects=objects,
@@ -493,10 +525,12 @@ class _Mapper:
 
 
 def map_problem(problem: BddlProblem, *, suite: str | None = None, transform: WorkspaceTransform | None = None,
-                envelope: SafetyEnvelope | None = None) -> MappedTask:
-    """Map a parsed problem; `suite` picks the layout's transform (default: from the file's folder)."""
+                envelope: SafetyEnvelope | None = None, refuse_unreachable: bool = True) -> MappedTask:
+    """Map a parsed problem; `suite` picks the layout's transform (default: from the file's folder).
+    `refuse_unreachable=False` maps a layout that does not fit (its regions' `reach_margin_mm` say
+    by how much), for a search over transforms."""
     if suite is None:
         suite = suite_of(problem.source)
     if suite is not None and suite not in SUITES:
         raise BddlError(f"{problem.source}: unknown suite {suite!r}; valid: {', '.join(SUITES)}")
-    return _Mapper(problem, suite, transform, envelope or SafetyEnvelope()).run()
+    return _Mapper(problem, suite, transform, envelope or SafetyEnvelope(), refuse_unreachable).run()

@@ -276,8 +276,9 @@ def commands(steps: list[skills.Step], chunk_mm: float = skills.AXIS_CHUNK_MM,
             d = np.asarray(step.delta_mm, float)
             speed = step.speed_mm_s
             if step.speed_mm_s < skills.MOVE_SPEED_MM_S and np.count_nonzero(np.abs(d) >= 0.5) > 1:
-                n = max(1, math.ceil(float(np.max(np.abs(d))) / chunk_mm))
-                acts = [a for _ in range(n) for a in skills.action_dicts([skills.Move(tuple(d / n))])]  # type: ignore[arg-type]
+                chunk = step.chunk_mm or chunk_mm
+                n = max(1, math.ceil(float(np.max(np.abs(d))) / chunk))
+                acts = [a for _ in range(n) for a in skills.action_dicts([skills.Move(tuple(d / n), chunk_mm=chunk)])]  # type: ignore[arg-type]
             else:
                 acts = [a for k in _axis_order(d, here) if abs(d[k]) >= 0.5
                         for a in skills.action_dicts([skills.Move(tuple(d[j] if j == k else 0.0 for j in range(3)))])]  # type: ignore[arg-type]
@@ -290,7 +291,24 @@ def commands(steps: list[skills.Step], chunk_mm: float = skills.AXIS_CHUNK_MM,
             if not groups or groups[-1][0] != speed or len(groups[-1][1]) >= MAX_ACTIONS:
                 groups.append((speed, []))
             groups[-1][1].append(a)
-    return [{"actions": acts, "speed_mm_s": speed} for speed, acts in groups]
+    return [{"actions": _merge_turns(acts), "speed_mm_s": speed} for speed, acts in groups]
+
+
+def _merge_turns(acts: list[dict[str, Any]]) -> list[dict[str, Any]]:
+    """Consecutive rotations about one base axis as one (a fingers' turn about z followed by a
+    tilt's first turn about z), dropped where they cancel."""
+    out: list[dict[str, Any]] = []
+    for a in acts:
+        prev = out[-1] if out else None
+        if a["type"] == "rotate" and prev is not None and prev["type"] == "rotate" and prev["axis"][1] == a["axis"][1]:
+            total = (prev["angle_deg"] if prev["axis"][0] == "+" else -prev["angle_deg"]) + \
+                (a["angle_deg"] if a["axis"][0] == "+" else -a["angle_deg"])
+            out.pop()
+            if abs(total) >= 0.5:
+                out.append({"type": "rotate", "axis": ("+" if total > 0 else "-") + a["axis"][1], "angle_deg": round(abs(total), 1)})
+            continue
+        out.append(a)
+    return out
 
 
 def tool_pose(inputs: ExecutorInput) -> skills.ToolPose:

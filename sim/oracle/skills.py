@@ -41,6 +41,7 @@ MOVE_SPEED_MM_S = 80.0
 SLOW_MM_S = 40.0
 TURN_SPEED_DEG_S = 30.0
 AXIS_CHUNK_MM = 10.0  # a tilted slide into a drawer's hook still works as a 10 mm staircase (not as 20 mm)
+HOOKED_CHUNK_MM = 20.0  # the pull with the handle hooked (the drawer's slide guides it) and the slide back out
 HOOK_CLEARANCE_MM = 4.0  # the closing push starts with the pads this far from the handle bar
 DRAWER_HOOK_WIDTH_MM = 30.0  # finger gap while hooking a handle (wider, the outer pad meets the table at the bottom drawer)
 DRAWER_HOOK_H_MM = 10.0  # where on the inner pad (height above the tool point) the bar's top edge sits
@@ -56,6 +57,7 @@ HOOK_ABOVE_MM = 3.0  # ... and this far above its top edge (estimates 5 mm off e
 class Move:
     delta_mm: Vec3
     speed_mm_s: float = MOVE_SPEED_MM_S
+    chunk_mm: float | None = None  # a slow diagonal move's staircase step (None: the caller's default)
 
 
 @dataclass(frozen=True)
@@ -225,8 +227,8 @@ def open_drawer(handle_mm: VecLike, pull_dir: VecLike, tool: ToolPose, pull_mm: 
     pre = tcp - a * DRAWER_INSERT_MM
     steps = _tilted_approach(tool, pre, u, k, tilt_deg, max(h[2] + DRAWER_TRAVEL_ABOVE_MM, DRAWER_TRAVEL_MIN_Z_MM), width)
     steps.append(Move(_tup(a * DRAWER_INSERT_MM), SLOW_MM_S))
-    steps.append(Move(_tup(u * (pull_mm + HOOK_BEYOND_MM)), SLOW_MM_S))
-    steps.append(Move(_tup(-a * DRAWER_INSERT_MM), SLOW_MM_S))
+    steps.append(Move(_tup(u * (pull_mm + HOOK_BEYOND_MM)), SLOW_MM_S, HOOKED_CHUNK_MM))
+    steps.append(Move(_tup(-a * DRAWER_INSERT_MM), SLOW_MM_S, HOOKED_CHUNK_MM))
     # straighten before rising: low and tilted, the arm is near its wrist singularity (joint 5 at 0)
     steps += [Rotate(_tup(k), -tilt_deg), Move((0.0, 0.0, TRAVEL_CLEAR_MM))]
     return steps
@@ -360,28 +362,49 @@ def robot_steps(steps: Sequence[Step]) -> list[RobotStep]:
 
 
 _AXES = (("+x", "-x"), ("+y", "-y"), ("+z", "-z"))
+_ALIGNED = math.cos(math.radians(0.5))
+
+
+def _axis_rotation(k: int, angle_deg: float) -> dict[str, Any]:
+    return {"type": "rotate", "axis": _AXES[k][0 if angle_deg > 0 else 1], "angle_deg": round(abs(angle_deg), 1)}
+
+
+def _rotation_dicts(axis: np.ndarray, angle_deg: float) -> list[dict[str, Any]]:
+    """A rotation by `angle_deg` about `axis` (base frame, through the tool point) as rotations
+    about base axes. Along a base axis (within 0.5 deg): one. About a horizontal axis k at angle
+    psi from +x (a drawer's tilt when the cabinet stands at any yaw): Rz(psi) Rx(angle) Rz(-psi),
+    which is exactly the rotation about k, as three (turn about z by -psi, tilt about x, turn
+    back; k's sign chosen so that |psi| <= 90). Any other axis is refused: no recipe needs one, and rounding it would silently tilt
+    the tool in the wrong plane."""
+    a = axis / float(np.linalg.norm(axis))
+    k = int(np.argmax(np.abs(a)))
+    if abs(a[k]) >= _ALIGNED:
+        return [_axis_rotation(k, angle_deg if a[k] > 0 else -angle_deg)]
+    if abs(a[2]) > 1e-6:
+        raise ValueError(f"rotation axis {np.round(a, 3).tolist()} is neither a base axis nor horizontal")
+    if a[0] < 0:  # about -k by -angle: the same rotation, with |psi| <= 90 (one action turns at most 90 deg)
+        a, angle_deg = -a, -angle_deg
+    psi = math.degrees(math.atan2(a[1], a[0]))
+    return [_axis_rotation(2, -psi), _axis_rotation(0, angle_deg), _axis_rotation(2, psi)]
 
 
 def action_dicts(steps: Sequence[Step]) -> list[dict[str, Any]]:
     """The action JSON vocabulary for a recipe: moves along base axes (a diagonal move split into
-    chunks of at most `AXIS_CHUNK_MM` per axis, interleaved: the staircase strays from the line
-    by less than a chunk), rotations about the nearest base axis (exact for the recipes' turns
-    about z and, for a drawer facing along a base axis, their tilt), gripper widths, waits."""
+    chunks of at most `AXIS_CHUNK_MM` (or the move's `chunk_mm`) per axis, interleaved: the staircase strays from the line
+    by less than a chunk), rotations about base axes (a tilt about a horizontal axis between
+    them as three exact ones, `_rotation_dicts`), gripper widths, waits."""
     out: list[dict[str, Any]] = []
     for s in steps:
         if isinstance(s, Move):
             d = _v(s.delta_mm)
-            n = max(1, math.ceil(float(np.max(np.abs(d))) / AXIS_CHUNK_MM)) if np.count_nonzero(np.abs(d) >= 0.5) > 1 else 1
+            n = max(1, math.ceil(float(np.max(np.abs(d))) / (s.chunk_mm or AXIS_CHUNK_MM))) if np.count_nonzero(np.abs(d) >= 0.5) > 1 else 1
             for _ in range(n):
                 for k in range(3):
                     v = float(d[k]) / n
                     if abs(d[k]) >= 0.5:
                         out.append({"type": "move", "axis": _AXES[k][0 if v > 0 else 1], "distance_mm": round(abs(v), 1)})
         elif isinstance(s, Rotate):
-            a = _v(s.axis)
-            k = int(np.argmax(np.abs(a)))
-            sign = a[k] * (1 if s.angle_deg > 0 else -1)
-            out.append({"type": "rotate", "axis": _AXES[k][0 if sign > 0 else 1], "angle_deg": round(abs(s.angle_deg), 1)})
+            out += _rotation_dicts(_v(s.axis), s.angle_deg)
         elif isinstance(s, Grip):
             out.append({"type": "gripper", "state": "close" if s.width_mm <= 0 else "open",
                         **({"width_mm": round(s.width_mm, 1)} if s.width_mm > 0 else {})})

@@ -39,12 +39,10 @@ def _rz(yaw_deg: float) -> NDArray[np.float64]:
 
 
 @cache
-def model_sites(model: str) -> dict[str, tuple[tuple[float, ...], tuple[tuple[float, ...], ...], tuple[float, ...]]]:
-    """{site: (position mm, rotation, half size mm)} in the model's own frame, at zero joints."""
-    bodies = get_model(model).meta["bodies"]
+def _body_frames(model: str) -> tuple[tuple[NDArray[np.float64], NDArray[np.float64]], ...]:
+    """Each body's (position mm, rotation) in the model's own frame, at zero joints."""
     frames: list[tuple[NDArray[np.float64], NDArray[np.float64]]] = []
-    out: dict[str, tuple[tuple[float, ...], tuple[tuple[float, ...], ...], tuple[float, ...]]] = {}
-    for k, b in enumerate(bodies):
+    for k, b in enumerate(get_model(model).meta["bodies"]):
         pos = np.asarray(b.get("pos", (0.0, 0.0, 0.0)), float) * 1000.0
         rot = quat_matrix(tuple(b.get("quat", (1.0, 0.0, 0.0, 0.0))))  # type: ignore[arg-type]
         if k == 0:
@@ -52,15 +50,48 @@ def model_sites(model: str) -> dict[str, tuple[tuple[float, ...], tuple[tuple[fl
         else:
             ppos, prot = frames[int(b["parent"])]
             frames.append((ppos + prot @ pos, prot @ rot))
-        bpos, brot = frames[k]
-        for s in b.get("sites", []):
-            if s["type"] != "box":
+    return tuple(frames)
+
+
+def _boxes(model: str, key: str) -> list[tuple[dict[str, object], NDArray[np.float64], NDArray[np.float64]]]:
+    """(entry, position mm, rotation) of each box in the bodies' `key` list ("sites", "collisions")."""
+    out = []
+    for b, (bpos, brot) in zip(get_model(model).meta["bodies"], _body_frames(model), strict=True):
+        for e in b.get(key, []):
+            if e["type"] != "box":
                 continue
-            r = brot @ quat_matrix(tuple(s["quat"]))  # type: ignore[arg-type]
-            p = bpos + brot @ (np.asarray(s["pos"], float) * 1000.0)
-            out[s["name"]] = (tuple(float(v) for v in p), tuple(tuple(float(v) for v in row) for row in r),
-                              tuple(float(v) * 1000.0 for v in s["size"]))
+            out.append((e, bpos + brot @ (np.asarray(e["pos"], float) * 1000.0),
+                        brot @ quat_matrix(tuple(e["quat"]))))  # type: ignore[arg-type]
     return out
+
+
+@cache
+def model_sites(model: str) -> dict[str, tuple[tuple[float, ...], tuple[tuple[float, ...], ...], tuple[float, ...]]]:
+    """{site: (position mm, rotation, half size mm)} in the model's own frame, at zero joints."""
+    return {str(e["name"]): (tuple(float(v) for v in p), tuple(tuple(float(v) for v in row) for row in r),
+                             tuple(float(v) * 1000.0 for v in e["size"]))  # type: ignore[attr-defined]
+            for e, p, r in _boxes(model, "sites")}
+
+
+def surface_top_mm(placement: Placement, x_mm: float, y_mm: float) -> float | None:
+    """The highest top of `placement`'s collision boxes over the point (x, y) (base frame, mm),
+    at zero joints; None where none lies under it. LIBERO's surface sites do not always sit on
+    the collision surface (the stove's cook_region lies 23 mm under its burner plate's top):
+    what is put there rests on the geometry, not on the site."""
+    entry = get_entry(placement.catalog)
+    k = entry.look.scale if entry.look is not None else 1.0  # a LIBERO-PRO size variant
+    origin = np.array([placement.x_mm, placement.y_mm, placement.z_mm])
+    q = _rz(placement.yaw_deg).T @ (np.array([x_mm, y_mm, 0.0]) - origin) / k
+    top = None
+    for e, p, r in _boxes(entry.asset, "collisions"):
+        if abs(r[2, 2]) < 0.999:  # only upright boxes make a surface to rest on
+            continue
+        half = np.asarray(e["size"], float) * 1000.0  # type: ignore[arg-type]
+        d = r.T @ (q - p)
+        if abs(d[0]) <= half[0] and abs(d[1]) <= half[1]:
+            z = float(origin[2] + k * (p[2] + abs(r[2, 2]) * half[2]))
+            top = z if top is None else max(top, z)
+    return top
 
 
 def site_box(placement: Placement, site: str, joints: dict[str, float] | None = None) -> RegionBox:
@@ -210,9 +241,12 @@ class _Sampler:
             dz = world_extent_z(box)
             z = box.center_mm[2] - dz if p.relation == "in" else box.center_mm[2] + dz
             x, y = box.center_mm[0], box.center_mm[1]
+            if p.relation == "on":
+                z = max(z, surface_top_mm(support, x, y) or z)
         elif get_entry(support.catalog).asset in SURFACE_SITES:
             box = site_box(support, SURFACE_SITES[get_entry(support.catalog).asset])
             x, y, z = box.center_mm[0], box.center_mm[1], box.center_mm[2] + world_extent_z(box)
+            z = max(z, surface_top_mm(support, x, y) or z)
         else:
             x, y = support.x_mm, support.y_mm
             z = support.z_mm + get_entry(support.catalog).height_mm

@@ -19,6 +19,7 @@ from sim.bddl.mapping import (
     MODEL_NAMES,
     REACH_MAX_MM,
     REACH_MIN_MM,
+    TABLE_TRANSFORM,
     GoalSpec,
     WorkspaceTransform,
     describe_goal,
@@ -121,9 +122,11 @@ def test_transforms_place_known_regions() -> None:
     goal = map_problem(load_bddl(GOAL_DIR / "put_the_bowl_on_the_plate.bddl"))
     plate = next(r for r in goal.regions if r.name == "main_table_plate_region")
     assert plate.libero_ranges[0].center == pytest.approx((0.05, -0.02))
-    assert plate.centers_mm[0] == pytest.approx((0.05 * 1000 + 575.0, -0.02 * 1000 + 60.0))
+    c, s = math.cos(math.radians(-31.0)), math.sin(math.radians(-31.0))
+    assert goal.transform == TABLE_TRANSFORM and TABLE_TRANSFORM.yaw_deg == -31.0
+    assert plate.centers_mm[0] == pytest.approx((1000 * (c * 0.05 + s * 0.02) + 525.0, 1000 * (s * 0.05 - c * 0.02) - 170.0))
     cabinet = next(r for r in goal.regions if r.name == "main_table_cabinet_region")
-    assert cabinet.object_yaw_deg == pytest.approx((180.0, 180.0))
+    assert cabinet.object_yaw_deg == pytest.approx((149.0, 149.0))  # LIBERO's 180, turned with the layout
     obj = map_problem(load_bddl(BDDL_DIR / "libero_object" / "pick_up_the_milk_and_place_it_in_the_basket.bddl"))
     assert obj.arena == "floor"
     basket_region = next(r for r in obj.regions if r.name == "floor_bin_region")
@@ -296,6 +299,33 @@ def test_mapping_errors_are_named(text: str, words: list[str]) -> None:
         assert w in msg, msg
 
 
+def test_a_fixture_the_goal_works_must_be_reachable_by_its_parts() -> None:
+    """libero_goal moved straight in (its first transform) keeps the stove's origin region in
+    reach but puts the knob at x ~ 60 mm, inside the base's keep-out: "turn on the stove" is
+    refused, naming the knob, while a goal that leaves the stove alone maps on the same layout."""
+    old = WorkspaceTransform(0.0, 575.0, 60.0)
+    with pytest.raises(BddlError, match="a point the gripper must reach on flat_stove \\(its knob or handles\\)"):
+        map_problem(load_bddl(STOVE), transform=old)
+    loose = map_problem(load_bddl(STOVE), transform=old, refuse_unreachable=False)
+    stove = next(r for r in loose.regions if r.name == "main_table_stove_region")
+    assert stove.reach_margin_mm < -100.0
+    plate = map_problem(load_bddl(GOAL_DIR / "put_the_bowl_on_the_plate.bddl"), transform=old)
+    assert next(r for r in plate.regions if r.name == "main_table_stove_region").reach_margin_mm > 0
+    assert map_problem(load_bddl(STOVE)).reach_margin_mm >= 0  # the turned layout fits
+
+
+def test_the_transform_search_script_scores_the_chosen_transform(capsys: pytest.CaptureFixture[str]) -> None:
+    sys.path.insert(0, str(ROOT / "scripts"))
+    try:
+        import fit_workspace_transform as fit
+    finally:
+        sys.path.remove(str(ROOT / "scripts"))
+    assert fit.main(["libero_goal", "--yaw=-31:-31:1", "--dx=525:525:1", "--dy=-170:-170:1", "--top", "1"]) == 0
+    out = capsys.readouterr().out
+    assert "searching 1 transforms" in out and "-31    525   -170" in out
+    assert fit.main(["libero_goal", "--yaw=0:0:1", "--dx=575:575:1", "--dy=60:60:1"]) == 1  # nothing fits
+
+
 def test_the_reach_check_follows_the_transform() -> None:
     """The same file is refused when moved out of reach, and its message names the transform."""
     problem = load_bddl(STOVE)
@@ -311,7 +341,7 @@ def test_cli_prints_the_summary(capsys: pytest.CaptureFixture[str]) -> None:
     out = capsys.readouterr().out
     assert "instruction: Turn on the stove" in out
     assert "akita_black_bowl_1 (akita_black_bowl -> black_bowl)" in out
-    assert "main_table_plate_region" in out and "centre (625, 40)" in out and "<- plate_1" in out
+    assert "main_table_plate_region" in out and "centre (558, -213)" in out and "<- plate_1" in out
     assert "goal: flat_stove_1 is on" in out
     assert "instruction: Pick the ketchup and place it in the basket" in out
     assert "goal: ketchup_1 in basket_1_contain_region" in out
@@ -324,7 +354,7 @@ def test_cli_json(capsys: pytest.CaptureFixture[str]) -> None:
     assert len(data) == 30
     first = next(d for d in data if d["source"].endswith("turn_on_the_stove.bddl"))
     assert first["goal"] == {"all": [{"relation": "articulation", "subject": "flat_stove_1", "state": "on"}]}
-    assert first["transform"]["dx_mm"] == 575.0
+    assert first["transform"]["dx_mm"] == 525.0 and first["transform"]["yaw_deg"] == -31.0
     assert {o["model"] for d in data for o in d["objects"] + d["fixtures"]} <= set(model_names())
 
 

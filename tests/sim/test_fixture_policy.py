@@ -5,6 +5,8 @@ matched by its fixture's)."""
 
 from __future__ import annotations
 
+import math
+
 import mujoco
 import numpy as np
 import pytest
@@ -18,6 +20,7 @@ from harness.safety import SafetyEnvelope
 from harness.state import CameraModel, RobotState
 from harness.targeting import split_detections
 from sim import fixtures as fx
+from sim.bddl.mapping import TABLE_TRANSFORM
 from sim.catalog import get_entry
 from sim.libero_table import build_libero_spec
 from sim.oracle import fixture_policy as fp
@@ -78,7 +81,8 @@ def test_a_plate_to_a_table_region_is_pushed_and_other_goals_are_left_to_pick_an
     assert p is not None and len(p["subgoals"]) == 1
     sub = p["subgoals"][0]
     assert sub["description"].startswith("push ") and sub["target"] == "plate_1" and sub["expects_holding"] is None
-    assert fp.region_centre(fp._receiver_words(sub["description"])) == pytest.approx((525.0, 270.0), abs=1.0)
+    # LIBERO's stove_front_region is centred at (-0.05, 0.21) m on its table
+    assert fp.region_centre(fp._receiver_words(sub["description"])) == pytest.approx(TABLE_TRANSFORM.point(-0.05, 0.21), abs=1.0)
     assert _plan("Put the bowl on the plate", "akita_black_bowl_1", "plate_1") is None
     assert _plan("Put the bowl on the stove", "akita_black_bowl_1", "flat_stove_1_burner") is None
     assert _plan("Close the top drawer", "wooden_cabinet_1_top_region") is None  # not this policy's (yet)
@@ -281,3 +285,54 @@ def test_a_parts_label_is_not_matched_by_its_fixtures_in_a_view_that_misses_the_
     # without any exact label, containment still matches ("ketchup" ~ "the ketchup bottle")
     loose = Detections(detections=[Detection(camera="front", label="the ketchup bottle", box=(1, 1, 9, 9))])
     assert split_detections("ketchup", loose, cams).target_boxes == {"front": (1, 1, 9, 9)}
+
+
+def _turns(acts: list[dict[str, object]]) -> np.ndarray:
+    from harness.geometry import axis_angle_matrix
+
+    rot = np.eye(3)
+    for a in acts:
+        assert a["type"] == "rotate"
+        axis = str(a["axis"])
+        vec = np.zeros(3)
+        vec["xyz".index(axis[1])] = 1.0 if axis[0] == "+" else -1.0
+        rot = axis_angle_matrix(vec, float(a["angle_deg"])) @ rot  # type: ignore[arg-type]
+    return rot
+
+
+@pytest.mark.parametrize("psi", [0.0, 31.0, 90.0, 149.0, -120.0, 180.0])
+def test_a_tilt_about_a_horizontal_axis_becomes_exact_base_axis_turns(psi: float) -> None:
+    """A drawer's tilt axis at any cabinet yaw: turns about base axes (each within the
+    controller's 90 deg) that compose to exactly the rotation about that axis."""
+    from harness.geometry import axis_angle_matrix
+
+    k = np.array([math.cos(math.radians(psi)), math.sin(math.radians(psi)), 0.0])
+    acts = skills.action_dicts([skills.Rotate(tuple(k), 40.0)])  # type: ignore[arg-type]
+    assert len(acts) in (1, 3)
+    assert all(0 < float(a["angle_deg"]) <= SafetyEnvelope().max_rotation_deg for a in acts)
+    assert np.allclose(_turns(acts), axis_angle_matrix(k, 40.0), atol=2e-3)
+
+
+def test_a_rotation_about_a_slanted_axis_is_refused_not_rounded() -> None:
+    with pytest.raises(ValueError, match="neither a base axis nor horizontal"):
+        skills.action_dicts([skills.Rotate((0.6, 0.0, 0.8), 30.0)])
+
+
+def test_turns_about_one_axis_merge_and_cancelling_turns_vanish() -> None:
+    tool = skills.ToolPose((472.0, 0.0, 360.0), (0.0, 1.0, 0.0))
+    recipe = [skills.Rotate((0.0, 0.0, 1.0), -31.0), skills.Rotate((0.0, 0.0, 1.0), 31.0),
+              skills.Rotate((0.0, 0.0, 1.0), 10.0), skills.Rotate((0.0, 0.0, 1.0), 5.0)]
+    acts = [a for c in fp.commands(recipe, start_mm=tool.pos_mm) for a in c["actions"]]  # type: ignore[arg-type]
+    assert acts == [{"type": "rotate", "axis": "+z", "angle_deg": 15.0}]
+
+
+def test_a_drawer_at_any_yaw_fits_the_attempts_cycles() -> None:
+    """The libero_goal cabinet stands at 149 deg: the recipe's diagonal pull and slides become
+    staircases, and still fit in fewer commands than an attempt has cycles (12)."""
+    tool = skills.ToolPose((300.0, 0.0, 360.0), (0.0, 1.0, 0.0))
+    for yaw in (CABINET_YAW, 149.0):
+        recipe = skills.open_drawer((560.0, -110.0, 105.8), fp.pull_direction(yaw), tool)
+        cmds = fp.commands(recipe, skills.AXIS_CHUNK_MM, tool.pos_mm)
+        moves = sum((np.array(s.delta_mm) for s in recipe if isinstance(s, skills.Move)), np.zeros(3))
+        assert np.allclose(_total(cmds), moves, atol=1.0)
+        assert len(cmds) + 1 <= 11, (yaw, len(cmds))  # + the closing home, with a cycle to spare

@@ -14,6 +14,7 @@ from sim.env import TaskEnv
 from sim.scene import footprint_gap_mm
 from sim.tasks import get_task, list_tasks
 from sim.tasks.libero import bddl_files
+from sim.tasks.libero_layout import surface_top_mm
 from sim.world import set_object_pose
 
 SUITES = ("libero_spatial", "libero_object", "libero_goal")
@@ -63,6 +64,21 @@ def test_the_bowl_in_the_open_drawer_starts_there() -> None:
         region = snap.regions["wooden_cabinet_1_top_region"]
         assert region.contains(snap.obj("akita_black_bowl_1").body().center_mm)
         assert not env.success().success
+
+
+def test_the_bowl_on_the_stove_rests_on_its_burner_plate_not_inside_it() -> None:
+    """LIBERO's cook_region site lies 23 mm under the converted stove's burner plate: the layout
+    puts the bowl on the collision surface (45.5 mm), so it starts resting there, free to lift,
+    not sunk into the stove (where the solver held it fast and every rim grasp slipped)."""
+    task = get_task("pick_up_the_black_bowl_on_the_stove_and_place_it_on_the_plate")
+    stove = next(p for p in task.layout(0) if p.catalog == "flat_stove")
+    bowl = next(p for p in task.layout(0) if p.support == stove.name)
+    assert surface_top_mm(stove, bowl.x_mm, bowl.y_mm) == pytest.approx(45.5, abs=0.2)
+    assert bowl.z_mm == pytest.approx(46.5, abs=0.2)
+    assert surface_top_mm(stove, stove.x_mm + 300.0, stove.y_mm) is None  # off the stove
+    with TaskEnv(task, seed=0) as env:
+        body = env.robot.snapshot().obj(bowl.name).body()
+        assert body.pos_mm[2] == pytest.approx(45.5, abs=1.5)
 
 
 def test_goal_trees_judge_regions_and_articulations() -> None:
