@@ -136,6 +136,54 @@ def closest_point(rays: list[tuple[NDArray[np.float64], NDArray[np.float64]]]) -
     return np.asarray(np.linalg.solve(a, b), dtype=float)
 
 
+def _pair_points(fixed: list[str], boxes: dict[str, Box], cameras: dict[str, CameraModel]) -> list[NDArray[np.float64]]:
+    points = []
+    for a, b in itertools.combinations(sorted(fixed), 2):
+        p = triangulate_pair(cameras[a], boxes[a], cameras[b], boxes[b])
+        if np.all(np.isfinite(p)):
+            points.append(p)
+    return points
+
+
+def _spread_mm(points: list[NDArray[np.float64]]) -> float:
+    tri = np.mean(points, axis=0)
+    return float(max(np.linalg.norm(p - tri) for p in points))
+
+
+def _off_mm(cam: CameraModel, point: NDArray[np.float64], box: Box) -> float:
+    """How far (mm, at the point's range) the box centre's ray passes from `point`."""
+    return reprojection_error_px(cam, point, box) * float(np.linalg.norm(cam.pose[:3, 3] - point)) / cam.fx
+
+
+OCCLUSION_OFF_MM = 15.0
+"""A fixed view whose box centre misses the others' point by more than this (mm) is set aside."""
+AGREE_MM = 6.0
+"""...provided the other views agree with each other within this."""
+
+
+def _occluded_view(fixed: list[str], boxes: dict[str, Box], cameras: dict[str, CameraModel]) -> str | None:
+    """With three or more fixed views: the one view whose box centre misses the point the others
+    triangulate by more than `OCCLUSION_OFF_MM` while those others agree within `AGREE_MM`
+    (the worst such view). A box cut by an occluder (the bowl behind a bottle, seen as a
+    13 x 5 px sliver from the side) has its centre off the object's middle; averaged in, it
+    pulled the estimate 17 mm sideways and 33 mm up, more than a rim grasp tolerates. None
+    when no single view stands out."""
+    if len(fixed) < 3:
+        return None
+    best: tuple[float, str] | None = None
+    for n in fixed:
+        rest = [m for m in fixed if m != n]
+        points = _pair_points(rest, boxes, cameras)
+        if not points:
+            continue
+        tri = np.mean(points, axis=0)
+        agree = max(_off_mm(cameras[m], tri, boxes[m]) for m in rest)
+        off = _off_mm(cameras[n], tri, boxes[n])
+        if agree <= AGREE_MM and off > OCCLUSION_OFF_MM and (best is None or off > best[0]):
+            best = (off, n)
+    return None if best is None else best[1]
+
+
 def locate(label: str, boxes: dict[str, Box], cameras: dict[str, CameraModel],
            frames: dict[str, CameraFrame] | None = None, pixel_sigma: float = 2.0) -> TargetEstimate | None:
     """Combine every fixed-camera pair that saw `label`; refine with a wrist view and check
@@ -144,11 +192,10 @@ def locate(label: str, boxes: dict[str, Box], cameras: dict[str, CameraModel],
     Returns None when fewer than two fixed views saw the target and no depth is available.
     """
     fixed = [n for n in boxes if n in cameras and cameras[n].mounted == "fixed"]
-    points: list[NDArray[np.float64]] = []
-    for a, b in itertools.combinations(sorted(fixed), 2):
-        p = triangulate_pair(cameras[a], boxes[a], cameras[b], boxes[b])
-        if np.all(np.isfinite(p)):
-            points.append(p)
+    dropped = _occluded_view(fixed, boxes, cameras)
+    if dropped is not None:
+        fixed = [n for n in fixed if n != dropped]
+    points = _pair_points(fixed, boxes, cameras)
     depth_points = []
     for name, box in boxes.items():
         frame = (frames or {}).get(name)
@@ -158,7 +205,7 @@ def locate(label: str, boxes: dict[str, Box], cameras: dict[str, CameraModel],
                 depth_points.append(dp)
     if not points and not depth_points:
         return None
-    views = tuple(sorted(boxes))
+    views = tuple(sorted(n for n in boxes if n != dropped))
     if points:
         tri = np.mean(points, axis=0)
         errs = [reprojection_error_px(cameras[n], tri, boxes[n]) for n in fixed]
@@ -171,7 +218,7 @@ def locate(label: str, boxes: dict[str, Box], cameras: dict[str, CameraModel],
         rng = float(np.mean([np.linalg.norm(cameras[n].pose[:3, 3] - tri) for n in fixed]))
         focal = float(np.mean([cameras[n].fx for n in fixed]))
         uncertainty = rng * pixel_sigma / focal + disagreement
-        method = "triangulated"
+        method = "triangulated" if dropped is None else f"triangulated-{dropped}"
         position = tri
         if depth_points:
             # The box centre sits on the visible surface for depth; pull the estimate only

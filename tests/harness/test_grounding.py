@@ -110,3 +110,33 @@ def test_a_wrist_view_that_sees_the_target_refines_the_estimate() -> None:
     assert len(wrist_err) >= 8, f"only {len(wrist_err)} objects in all three views"
     assert float(np.median(wrist_err)) <= float(np.median(fixed_err)) + 0.5
     assert max(wrist_err) <= max(fixed_err) + 0.5
+
+
+def test_a_view_cut_by_an_occluder_is_set_aside(monkeypatch: pytest.MonkeyPatch) -> None:
+    """libero_goal seed 0: the wine bottle hides all but a 13 x 5 px sliver of the bowl from the
+    side camera. Averaged in, that box's centre put the estimate ~35 mm off (the rim grasp
+    missed on every attempt); the side view now stands out against the two that agree and is
+    set aside, and the estimate lands within 12 mm of the bowl's centre."""
+    from sim.cameras import IMAGE_SIZE_ENV
+    from sim.env import LIBERO_CAMERAS, TaskEnv
+    from sim.tasks import get_task
+
+    monkeypatch.setenv(IMAGE_SIZE_ENV, "640x480")  # the default size: at the tests' 320 x 240 the sliver vanishes
+    fixed = [c for c in LIBERO_CAMERAS if c != "wrist"]
+    with TaskEnv(get_task("put_the_bowl_on_the_plate"), seed=0) as env:
+        robot = env.robot
+        obs = robot.observe()
+        cams = {n: f.camera for n, f in obs.frames.items() if n in fixed}
+        truth = bbox_centre_mm(robot.snapshot().objects["akita_black_bowl_1"])
+        boxes = {d["camera"]: tuple(d["box"]) for d in locate_boxes(robot.segmentation, "akita_black_bowl_1", fixed)["detections"]}
+    assert set(boxes) == set(fixed)
+    all_views = np.mean([np.asarray(p) for p in
+                         [locate("bowl", {a: boxes[a], b: boxes[b]}, cams).position_mm  # type: ignore[union-attr,index]
+                          for a, b in itertools.combinations(fixed, 2)]], axis=0)
+    assert math.dist(all_views, truth) > 20.0  # what averaging every view gave
+    est = locate("bowl", boxes, cams)  # type: ignore[arg-type]
+    assert est is not None and est.method == "triangulated-side" and "side" not in est.views
+    assert math.dist(est.position_mm, truth) < 12.0, (est.position_mm, truth)
+    # three views that agree keep all three
+    agreeing = {c: b for c, b in boxes.items() if c != "side"}
+    assert locate("bowl", agreeing, cams).method == "triangulated"  # type: ignore[arg-type,union-attr]
