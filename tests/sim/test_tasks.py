@@ -65,14 +65,11 @@ def _oracle_run_succeeds(task_id: str, seed: int, capsys: pytest.CaptureFixture[
 # never succeeded (a success would mean the gap closed: the test then fails so that this list is
 # updated); otherwise it succeeds on some seeds.
 ORACLE_GAPS: dict[str, tuple[bool, str]] = {
-    "turn_on_the_stove": (True, "the stove's knob lies at x ~ 60 mm in the base frame after the libero_goal layout "
-                                "transform, outside the safety envelope (x >= 150 mm): every turn is refused"),
     "put_the_wine_bottle_on_the_rack": (True, "no recipe for LIBERO's tilted rack slot (62 deg about x) yet"),
-    "pick_up_the_black_bowl_on_the_stove_and_place_it_on_the_plate": (
-        True, "0/10 seeds: the rim grasp of the bowl on the burner closes on 11-13 mm (not the 2.6 mm wall) and loses it "
-              "on the lift; the bowl stands 270 mm from the base on the 40 mm burner"),
-    "open_the_top_drawer_and_put_the_bowl_inside": (False, "1 of seeds 0-2: the bowl's rim grasp or its release into "
-                                                           "the 60 mm-deep drawer fails"),
+    "open_the_top_drawer_and_put_the_bowl_inside": (False, "seeds 0-1 on the turned libero_goal layout: the tilted "
+                                                           "slide into the top handle's hook is blocked 6 mm short "
+                                                           "(the handle prior's offsets were measured on the unturned "
+                                                           "layout); the middle drawer opens on every seed tried"),
     "pick_up_the_black_bowl_next_to_the_cookie_box_and_place_it_on_the_plate": (
         False, "9/10 seeds in bench/oracle_suites.py; on the failing seeds the rim grasps close without the bowl"),
     "put_the_cream_cheese_in_the_bowl": (False, "some seeds: the box is placed but judged not released (a finger "
