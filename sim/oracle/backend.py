@@ -33,7 +33,7 @@ from harness.vlm.protocol import T, VLMRequest, VLMResult
 from sim.cameras import FIXED_CAMERAS
 from sim.catalog import CatalogEntry, get_entry, part_entry
 from sim.errors import UnknownCatalogEntry
-from sim.oracle import fixture_policy, perception, roles
+from sim.oracle import fixture_policy, perception, rack_skill, roles
 from sim.oracle.noise import NoiseSource, OracleNoise
 from sim.oracle.policy import pick, place
 from sim.oracle.view import OracleScene
@@ -84,6 +84,7 @@ class OracleVLM:
         self._approach: str | None = None  # the object the current approach goes for (wrong_target noise)
         self._located: dict[str, dict[str, list[float]]] = {}  # perception mode: last fixed-view boxes per target
         self._fixtures = fixture_policy.FixtureExecutor()  # perception mode: drawers, the knob, pushes
+        self._rack = rack_skill.RackExecutor()  # perception mode: a bottle onto the wine rack's shelf
         self.injected: dict[str, int] = {}
         self._handlers: dict[str, Callable[[VLMRequest[Any]], dict[str, Any]]] = {
             "planner": self._plan, "replanner": self._plan, "executor": self._execute, "verifier": self._verify,
@@ -158,6 +159,10 @@ class OracleVLM:
             return self._fixtures.propose(inputs, self._scene(), held)
         obj = self._entry(g.target)
         expects = inputs.subgoal.expects_holding
+        if expects is not None:
+            rack = rack_skill.rack_of(g.receiver, self._catalog or {n: o.entry for n, o in self._scene().objects.items()})
+            if rack is not None:
+                return self._rack.propose(inputs, self._scene(), obj, rack)
         if expects is False:
             segment = self._segment
             assert segment is not None
