@@ -65,8 +65,7 @@ def _oracle_run_succeeds(task_id: str, seed: int, capsys: pytest.CaptureFixture[
 # never succeeded (a success would mean the gap closed: the test then fails so that this list is
 # updated); otherwise it succeeds on some seeds.
 ORACLE_GAPS: dict[str, tuple[bool, str]] = {
-    "put_the_wine_bottle_on_the_rack": (True, "no recipe for LIBERO's tilted rack slot (62 deg about x) yet"),
-    "open_the_top_drawer_and_put_the_bowl_inside": (False, "seeds 0-1 on the turned libero_goal layout: the tilted "
+    "open_the_top_drawer_and_put_the_bowl_inside": (True, "0/4 seeds on the turned libero_goal layout: the tilted "
                                                            "slide into the top handle's hook is blocked 6 mm short "
                                                            "(the handle prior's offsets were measured on the unturned "
                                                            "layout); the middle drawer opens on every seed tried"),
