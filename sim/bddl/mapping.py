@@ -91,10 +91,12 @@ FIXTURE_REACH_POINTS_MM: dict[str, tuple[tuple[float, float], ...]] = {
     "wooden_cabinet": ((-46.7, -109.8), (33.3, -109.8), (-46.7, -269.8), (33.3, -269.8)),
 }
 """Points of a fixture (model frame, mm, x/y at zero yaw) that the gripper must reach to work it:
-where a task's goal works a fixture (Open, Close, TurnOn, TurnOff), these must lie inside the
-envelope and the reach too, not only its origin (a knob the arm cannot touch makes "turn on the
-stove" impossible whatever the origin's margin). A fixture that is only scenery or a surface
-(the bowl on the stove) needs its origin's region alone."""
+where a task's goal works a fixture (Open, Close, TurnOn, TurnOff), they count in its region's
+`reach_margin_mm`, which the transform search maximises (a knob the arm cannot touch makes "turn
+on the stove" impossible whatever the origin's margin). A file is refused only for region
+corners out of reach: a LIBERO-PRO swap that moves the cabinet where its handles cannot be
+pulled still maps, and its negative margin says so. A fixture that is only scenery or a surface
+(the bowl on the stove) counts its origin's region alone."""
 
 
 @dataclass(frozen=True)
@@ -385,16 +387,16 @@ class _Mapper:
         corners = tuple(tuple(t.point(x, y) for x, y in rect.corners) for rect in r.ranges)
         yaw = None if r.yaw_rotation is None else tuple(math.degrees(v) + t.yaw_deg for v in r.yaw_rotation)
         points = [p for rect in corners for p in rect]
-        what = "corner"
         reach = FIXTURE_REACH_POINTS_MM.get(fixture_model or "", ())
         if reach:
-            what = f"a point the gripper must reach on {fixture_model} (its knob or handles)"
             for fyaw in (yaw or (t.yaw_deg,)):
                 c, s = math.cos(math.radians(fyaw)), math.sin(math.radians(fyaw))
                 points += [(x + c * px - s * py, y + s * px + c * py) for x, y in points[:4 * len(corners)]
                            for px, py in reach]
-        margin, (wx, wy) = min((self.corner_margin(x, y), (x, y)) for x, y in points)
-        if used and margin < 0 and self.refuse_unreachable:
+        margin = min(self.corner_margin(x, y) for x, y in points)
+        corner_margin, (wx, wy) = min((self.corner_margin(x, y), (x, y)) for rect in corners for x, y in rect)
+        what = "corner"
+        if used and corner_margin < 0 and self.refuse_unreachable:
             env = self.envelope
             raise self.fail(r.line, f"region {r.full_name!r} falls outside what the xArm6 reaches with the "
                                     f"tool pointing down: {what} ({wx:.0f}, {wy:.0f}) mm, {math.hypot(wx, wy):.0f} mm "

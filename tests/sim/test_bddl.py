@@ -302,11 +302,9 @@ def test_mapping_errors_are_named(text: str, words: list[str]) -> None:
 def test_a_fixture_the_goal_works_must_be_reachable_by_its_parts() -> None:
     """libero_goal moved straight in (its first transform) keeps the stove's origin region in
     reach but puts the knob at x ~ 60 mm, inside the base's keep-out: "turn on the stove" is
-    refused, naming the knob, while a goal that leaves the stove alone maps on the same layout."""
+    scored below zero by the knob, while a goal that leaves the stove alone fits that layout."""
     old = WorkspaceTransform(0.0, 575.0, 60.0)
-    with pytest.raises(BddlError, match="a point the gripper must reach on flat_stove \\(its knob or handles\\)"):
-        map_problem(load_bddl(STOVE), transform=old)
-    loose = map_problem(load_bddl(STOVE), transform=old, refuse_unreachable=False)
+    loose = map_problem(load_bddl(STOVE), transform=old)
     stove = next(r for r in loose.regions if r.name == "main_table_stove_region")
     assert stove.reach_margin_mm < -100.0
     plate = map_problem(load_bddl(GOAL_DIR / "put_the_bowl_on_the_plate.bddl"), transform=old)

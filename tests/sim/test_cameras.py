@@ -102,11 +102,13 @@ def test_agentview_is_liberos_camera_relative_to_its_table(arm: ArmSim) -> None:
     assert m.mounted == "fixed" and SCENE_CAMERAS["agentview"].fovy_deg == 45.0
     # LIBERO's table centre, mapped into the base frame: the camera keeps its offset from it
     cx, cy = TABLE_TRANSFORM.point(0.0, 0.0)
-    offset = m.pose[:3, 3] - np.array([cx, cy, 0.0])
+    yaw = math.radians(TABLE_TRANSFORM.yaw_deg)
+    turn = np.array([[math.cos(yaw), -math.sin(yaw), 0.0], [math.sin(yaw), math.cos(yaw), 0.0], [0.0, 0.0, 1.0]])
+    offset = turn.T @ (m.pose[:3, 3] - np.array([cx, cy, 0.0]))  # in LIBERO's table frame
     assert np.allclose(offset, [LIBERO_AGENTVIEW_POS_M[0] * 1000, 0.0,
                                 (LIBERO_AGENTVIEW_POS_M[2] - LIBERO_TABLE_TOP_Z_M) * 1000], atol=0.01)
-    # it looks back towards the robot and down at the table, about 39 deg
-    axis = m.pose[:3, 2]
+    # it looks back towards the robot (along LIBERO's -x) and down at the table, about 39 deg
+    axis = turn.T @ m.pose[:3, 2]
     assert axis[0] < -0.7 and abs(axis[1]) < 1e-6 and math.degrees(math.asin(-axis[2])) == pytest.approx(38.9, abs=0.1)
     # both table centres (ours, and LIBERO's mapped) and the robot's base are in view
     for point in ([TABLE_CENTER_M[0] * 1000, 0.0, 0.0], [cx, cy, 0.0], [0.0, 0.0, 0.0]):

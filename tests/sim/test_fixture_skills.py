@@ -263,7 +263,7 @@ def test_the_executor_json_for_a_drawer_opens_it_too() -> None:
             if a["type"] == "move":
                 total["xyz".index(a["axis"][1])] += a["distance_mm"] * (1 if a["axis"][0] == "+" else -1)
         moves = sum((np.array(s.delta_mm) for s in recipe if isinstance(s, skills.Move)), np.zeros(3))
-        assert np.allclose(total, moves, atol=1.0), (total, moves)
+        assert np.allclose(total, moves, atol=2.0), (total, moves)  # each action rounded to 0.1 mm
         _run(arm, _steps_from_actions(acts))
         opening = fx.drawer_opening_mm(m, d, "cab", "bottom")
         print(f"bottom drawer opened to {opening:.1f} mm from {len(acts)} actions")
