@@ -18,8 +18,8 @@ the Locator cannot give, it says what it uses instead:
   `OPEN_DRAWER_INSIDE_PRIOR`, `KNOB_XY_PRIOR`; `BOWL_ESTIMATE_PRIOR` for the bowl in front of the
   open drawer). The drawers' and the knob's heights are the model's (the fixture stands on the
   table: the same prior as "things rest on the table"). The offsets were measured in libero_goal's
-  layout (seeds named with each), so they are calibrations of that layout's views, not of every
-  scene. A place into a drawer this Executor opened goes by its own pull (`FixtureExecutor.opened`).
+  layout (seeds named with each; `scripts/measure_fixture_priors.py` measures the handles' and
+  the knob's), so they are calibrations of that layout's views, not of every scene. A place into a drawer this Executor opened goes by its own pull (`FixtureExecutor.opened`).
 - A recipe ends with the arm going home, out of the cameras' way, so the next subgoal's target is
   located unoccluded.
 - Orientation: a box gives none, so a drawer's pull direction and the knob's ridge direction come
@@ -59,13 +59,14 @@ PUSH_CHUNK_MM = 20.0  # a diagonal push as a staircase of 20 mm axis steps (the 
 DRAWER_HANDLE_Z_MM = {"top": 179.3, "middle": 105.8, "bottom": 36.6}
 """Height of each handle bar's centre above the cabinet's base (LIBERO's wooden cabinet, converted
 model; tests/sim/test_fixture_policy.py checks it against the model)."""
-DRAWER_HANDLE_PRIOR: dict[str, tuple[float, float]] = {"top": (36.9, -14.8), "middle": (32.8, -15.2),
-                                                        "bottom": (30.5, -15.4)}
+DRAWER_HANDLE_PRIOR: dict[str, tuple[float, float]] = {"top": (18.3, -19.4), "middle": (18.3, -18.7),
+                                                        "bottom": (17.3, -18.5)}
 """Handle bar centre minus the triangulated estimate of a shut drawer (its label's box centres),
 in the cabinet's frame (x, y): a shut drawer shows only its front, seen obliquely by two fixed
-views, so its box centres triangulate behind and beside the bar (measured over seeds 3-9 of
-libero_goal's layout, not the seeds reported; spread +-5 mm along y, +-10 mm along the bar, which
-the hook tolerates: `skills.open_drawer`). The height is the model's (`DRAWER_HANDLE_Z_MM`)."""
+views, so its box centres triangulate behind and beside the bar (measured with
+`scripts/measure_fixture_priors.py --seeds 3-9` on libero_goal's turned layout, not the seeds
+reported; spread +-2 mm; the hook tolerates +-5 mm along y and +-10 mm along the bar:
+`skills.open_drawer`). The height is the model's (`DRAWER_HANDLE_Z_MM`)."""
 OPEN_DRAWER_INSIDE_PRIOR: tuple[float, float] = (34.0, 24.7)
 """Where to set a thing down in an open drawer (the middle of its part out of the cabinet, 10 mm
 towards the handle from its region's centre) minus the triangulated estimate of the open drawer,
@@ -78,10 +79,11 @@ OPENED_MM = 154.0  # how far `skills.open_drawer` brings a drawer out (it pulls 
 DRAWER_FLOOR_Z_MM = {"top": 152.0, "middle": 83.0, "bottom": 14.0}
 """Top of each drawer's floor above the cabinet's base (model)."""
 KNOB_TOP_ABOVE_BASE_MM = 70.0  # LIBERO's flat stove: the knob's ridge top (a 48 mm ridge on a 12 mm disc, on the base)
-KNOB_XY_PRIOR: tuple[float, float] = (8.0, 4.5)
+KNOB_XY_PRIOR: tuple[float, float] = (-13.6, -5.2)
 """The knob's hinge axis minus the triangulated estimate of its label, in the stove's frame (x, y):
-its box centres fall on the ridge's near side (measured over seeds 0-9 of libero_goal's layout with
-the arm at home, spread +-1.5 mm)."""
+its box centres fall off the hinge towards the ridge's far side (measured with
+`scripts/measure_fixture_priors.py --seeds 3-9` on libero_goal's turned layout with the arm at
+home, spread +-2 mm)."""
 KNOB_TURN_DEG = 45.0  # LIBERO's "on" is 28.6 deg or more (sim.fixtures.KNOB_ON_RAD)
 PUSH_TRAVEL_Z_MM = 120.0  # a push travels to its start this high (above the catalog's low objects, within reach far out)
 PLATE_RIM_INNER_MM = 45.0  # the plate model's rim: its inner face 45 mm from the centre, standing 0-19 mm
@@ -334,11 +336,14 @@ def acts_on(subgoal: Subgoal) -> bool:
     return drawer_of(subgoal.target) is not None
 
 
-BOWL_ESTIMATE_PRIOR: tuple[float, float] = (9.6, -17.6)
-"""A bowl's origin (its footprint's centre) minus the triangulated estimate of its label, resting on the table in front of
-the open drawer (world x, y; measured over seeds 3-6 of libero_goal's layout with the arm at home,
-spread +-3 mm): its box centres fall 20 mm off its axis, towards the cameras' side; the near-side
-grip needs the axis within ~10 mm across the fingers' line."""
+BOWL_ESTIMATE_PRIOR: tuple[float, float, float] = (-10.3, -4.0, -17.2)
+"""A bowl's centre (its footprint's centre, half its height up) minus the triangulated estimate of
+its label, resting on the table in front of the open drawer (world x, y, z; measured with
+`scripts/measure_fixture_priors.py --seeds 3-9` on libero_goal's turned layout with the arm at
+home, spread +-3 mm): its box centres fall ~11 mm off its axis and 17 mm above its middle (the
+views see its inside and upper wall); the near-side grip needs the axis within ~10 mm across the
+fingers' line, and its height decides how far down the wall the pads close (17 mm too high,
+they closed on the lip and slipped off)."""
 NEAR_RIM_INSET_MM = 0.0
 """The near-side grip aims this far inside the rim: `perception.rim_pick`'s fingers straddle the
 wall +-17.5 mm about the aim, and a bowl's estimate falls 10-20 mm from its axis (its box centres);
@@ -378,9 +383,9 @@ def pick_near_side(inputs: ExecutorInput, obj: CatalogEntry) -> Proposal:
                 "command": {"actions": [{"type": "rotate", "axis": "+z" if yaw > 0 else "-z", "angle_deg": round(abs(yaw), 1)}]},
                 "expect": "the fingers closing along x"}
     sx, sy = near_side_shift(inputs, obj)
-    bx, by = BOWL_ESTIMATE_PRIOR if obj.grasp == "rim" and t.position_mm[2] < obj.height_mm else (0.0, 0.0)
+    bx, by, bz = BOWL_ESTIMATE_PRIOR if obj.grasp == "rim" and t.position_mm[2] < obj.height_mm else (0.0, 0.0, 0.0)
     p = t.position_mm
-    return perception.pick(_shifted(inputs, t, (p[0] + sx + bx, p[1] + sy + by, p[2])), obj)
+    return perception.pick(_shifted(inputs, t, (p[0] + sx + bx, p[1] + sy + by, p[2] + bz)), obj)
 
 
 @dataclass

@@ -336,3 +336,27 @@ def test_a_drawer_at_any_yaw_fits_the_attempts_cycles() -> None:
         moves = sum((np.array(s.delta_mm) for s in recipe if isinstance(s, skills.Move)), np.zeros(3))
         assert np.allclose(_total(cmds), moves, atol=1.0)
         assert len(cmds) + 1 <= 11, (yaw, len(cmds))  # + the closing home, with a cycle to spare
+
+
+def test_the_fixture_priors_match_the_layout_they_were_measured_on(monkeypatch: pytest.MonkeyPatch) -> None:
+    """The handle, knob and bowl priors are calibrations of libero_goal's views at the default
+    640 x 480: measured again on two of the seeds they came from, each lies within 5 mm of what
+    the oracle uses (a change of the layout's transform or of a camera fails here, not silently
+    in the episodes)."""
+    import sys
+    from pathlib import Path
+
+    from sim.cameras import IMAGE_SIZE_ENV
+
+    monkeypatch.setenv(IMAGE_SIZE_ENV, "640x480")  # the priors' size (at the tests' 320 x 240 boxes differ)
+    scripts = str(Path(__file__).resolve().parents[2] / "scripts")
+    sys.path.insert(0, scripts)
+    try:
+        import measure_fixture_priors as mfp
+    finally:
+        sys.path.remove(scripts)
+    samples = mfp.measure([3, 4])
+    assert set(samples) == {"top", "middle", "bottom", "knob", "bowl"}
+    for part, offs in samples.items():
+        mean = np.mean(np.array(offs), axis=0)
+        assert np.allclose(mean, mfp.PRIORS[part], atol=5.0), (part, mean, mfp.PRIORS[part])

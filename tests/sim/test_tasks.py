@@ -64,16 +64,12 @@ def _oracle_run_succeeds(task_id: str, seed: int, capsys: pytest.CaptureFixture[
 # bench/oracle_suites.py and read from the event logs; see the issue 11 note). `strict`: it has
 # never succeeded (a success would mean the gap closed: the test then fails so that this list is
 # updated); otherwise it succeeds on some seeds.
-ORACLE_GAPS: dict[str, tuple[bool, str]] = {
-    "open_the_top_drawer_and_put_the_bowl_inside": (True, "0/4 seeds on the turned libero_goal layout: the tilted "
-                                                           "slide into the top handle's hook is blocked 6 mm short "
-                                                           "(the handle prior's offsets were measured on the unturned "
-                                                           "layout); the middle drawer opens on every seed tried"),
-    "pick_up_the_black_bowl_next_to_the_cookie_box_and_place_it_on_the_plate": (
-        False, "9/10 seeds in bench/oracle_suites.py; on the failing seeds the rim grasps close without the bowl"),
-    "put_the_cream_cheese_in_the_bowl": (False, "some seeds: the box is placed but judged not released (a finger "
-                                                "still touches it after the release)"),
-}
+ORACLE_GAPS: dict[str, tuple[bool, str]] = {}
+"""Empty: each of the 30 LIBERO tasks succeeds on its seed here. Known weak seeds, measured with
+bench/oracle_suites.py (README, Measurements): the top drawer with the bowl fails on libero_goal
+seeds 0 and 3 (the near-side rim grip closes on the bowl's lip and drops it on the carry), the
+bowl next to the cookie box on 1 seed of 10, the cream cheese in the bowl on some seeds (a finger
+still touches the box after the release)."""
 
 
 def _oracle_case(task_id: str) -> object:
