@@ -66,8 +66,9 @@ def _oracle_run_succeeds(task_id: str, seed: int, capsys: pytest.CaptureFixture[
 # updated); otherwise it succeeds on some seeds.
 ORACLE_GAPS: dict[str, tuple[bool, str]] = {}
 """Empty: each of the 30 LIBERO tasks succeeds on its seed here. Known weak seeds, measured with
-bench/oracle_suites.py (README, Measurements): the top drawer with the bowl fails on libero_goal
-seeds 0 and 3 (the near-side rim grip closes on the bowl's lip and drops it on the carry), the
+bench/oracle_suites.py (README, Measurements): the top drawer with the bowl succeeds on 2 of
+libero_goal's seeds 0-9 (on seeds 0 and 3 the near-side rim grip closes at 8-10 mm, not on the
+bowl's wall, and the bowl is lost before the drawer), the
 bowl next to the cookie box on 1 seed of 10, the cream cheese in the bowl on some seeds (a finger
 still touches the box after the release)."""
 
