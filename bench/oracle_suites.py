@@ -39,9 +39,13 @@ def run_one(job: tuple[str, int, str, str, str]) -> dict[str, Any]:
             task = perturbed_task(task, condition)
         except ValueError as err:  # PerturbError: a condition the task does not have, or a no-op
             return {"task": task_id, "seed": seed, "condition": condition, "skipped": str(err)}
-    with TaskEnv(task, seed=seed) as env:
-        summary = env.run_episode(EpisodeConfig(), backend=env.oracle(OracleNoise.parse(noise), mode=mode),  # type: ignore[arg-type]
-                                  sinks=[events.append])
+    try:
+        with TaskEnv(task, seed=seed) as env:
+            summary = env.run_episode(EpisodeConfig(), backend=env.oracle(OracleNoise.parse(noise), mode=mode),  # type: ignore[arg-type]
+                                      sinks=[events.append])
+    except Exception as err:  # one episode's crash is that episode's failure, not the end of the sweep
+        return {"task": task_id, "seed": seed, "condition": condition, "success": False, "failure": "worker_error",
+                "wall_time_s": 0.0, "cycles": 0, "why": [f"{type(err).__name__}: {err}"[:240]]}
     why: list[str] = []
     if not summary["success"]:
         for e in events:

@@ -166,8 +166,16 @@ class OracleVLM:
         if expects is False:
             segment = self._segment
             assert segment is not None
+            try:
+                receiver = self._entry(g.receiver)
+            except UnknownCatalogEntry:
+                # a BDDL table region (LIBERO-PRO's new goals: "put the bowl in front of the stove"):
+                # nothing in the images to locate, and this oracle has no recipe for it
+                return {"assessment": f"the ORACLE has no recipe for putting the {perception.words(obj.name)} on "
+                                      f"{g.receiver!r}, a region of the table with nothing to see there; ending the "
+                                      "attempt", "done": True}
             located = dict(self._located.get(g.receiver, {}))
-            return perception.place(inputs, obj, self._entry(g.receiver), g.relation,
+            return perception.place(inputs, obj, receiver, g.relation,
                                     looks_over=lambda: perception.still_there(segment, g.receiver, located))
         return perception.pick(inputs, obj)
 

@@ -151,3 +151,14 @@ def test_the_summary_records_the_condition() -> None:
         summary = env.run_episode(EpisodeConfig(budgets=Budgets(replans=0)), backend=FirstRequest())  # type: ignore[arg-type]
     assert summary["perturbation"]["perturb"] == "lan:2"
     assert summary["perturbation"]["instruction"]["after"] == summary["instruction"]
+
+
+def test_a_new_goal_on_a_table_region_fails_cleanly_with_the_oracle() -> None:
+    """LIBERO-PRO's "push the cream cheese to the front of the stove" puts an object On a table
+    region: the ORACLE has no recipe for it (nothing there to locate), so it says so and the
+    episode fails with a budget reason; it used to raise UnknownCatalogEntry out of the episode
+    (a traceback in `motormind run`, and the end of a bench sweep)."""
+    task = perturbed_task(get_task("push_the_plate_to_the_front_of_the_stove"), "task:0")
+    with TaskEnv(task, seed=0) as env:
+        out = env.run_episode(EpisodeConfig(budgets=Budgets(attempts_per_subgoal=1, replans=0)))
+    assert out["success"] is False and out["failure"] == "replans_exhausted", out
