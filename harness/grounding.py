@@ -145,11 +145,6 @@ def _pair_points(fixed: list[str], boxes: dict[str, Box], cameras: dict[str, Cam
     return points
 
 
-def _spread_mm(points: list[NDArray[np.float64]]) -> float:
-    tri = np.mean(points, axis=0)
-    return float(max(np.linalg.norm(p - tri) for p in points))
-
-
 def _off_mm(cam: CameraModel, point: NDArray[np.float64], box: Box) -> float:
     """How far (mm, at the point's range) the box centre's ray passes from `point`."""
     return reprojection_error_px(cam, point, box) * float(np.linalg.norm(cam.pose[:3, 3] - point)) / cam.fx
@@ -208,11 +203,9 @@ def locate(label: str, boxes: dict[str, Box], cameras: dict[str, CameraModel],
     views = tuple(sorted(n for n in boxes if n != dropped))
     if points:
         tri = np.mean(points, axis=0)
-        errs = [reprojection_error_px(cameras[n], tri, boxes[n]) for n in fixed]
         # Two rays that do not meet: the point between them reprojects off each box centre.
         # In millimetres at each camera's range, that is how far apart the views are.
-        reproj_mm = [e * float(np.linalg.norm(cameras[n].pose[:3, 3] - tri)) / cameras[n].fx
-                     for n, e in zip(fixed, errs, strict=True)]
+        reproj_mm = [_off_mm(cameras[n], tri, boxes[n]) for n in fixed]
         spread = float(max(np.linalg.norm(p - tri) for p in points)) if len(points) > 1 else 0.0
         disagreement = max(spread, 2.0 * max(reproj_mm))
         rng = float(np.mean([np.linalg.norm(cameras[n].pose[:3, 3] - tri) for n in fixed]))

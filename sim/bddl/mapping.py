@@ -386,20 +386,18 @@ class _Mapper:
         halves = tuple((500.0 * (rect.x1 - rect.x0), 500.0 * (rect.y1 - rect.y0)) for rect in r.ranges)
         corners = tuple(tuple(t.point(x, y) for x, y in rect.corners) for rect in r.ranges)
         yaw = None if r.yaw_rotation is None else tuple(math.degrees(v) + t.yaw_deg for v in r.yaw_rotation)
-        points = [p for rect in corners for p in rect]
-        reach = FIXTURE_REACH_POINTS_MM.get(fixture_model or "", ())
-        if reach:
-            for fyaw in (yaw or (t.yaw_deg,)):
-                c, s = math.cos(math.radians(fyaw)), math.sin(math.radians(fyaw))
-                points += [(x + c * px - s * py, y + s * px + c * py) for x, y in points[:4 * len(corners)]
-                           for px, py in reach]
-        margin = min(self.corner_margin(x, y) for x, y in points)
-        corner_margin, (wx, wy) = min((self.corner_margin(x, y), (x, y)) for rect in corners for x, y in rect)
-        what = "corner"
+        corner_pts = [p for rect in corners for p in rect]
+        parts = []
+        for fyaw in (yaw or (t.yaw_deg,)) if fixture_model in FIXTURE_REACH_POINTS_MM else ():
+            c, s = math.cos(math.radians(fyaw)), math.sin(math.radians(fyaw))
+            parts += [(x + c * px - s * py, y + s * px + c * py) for x, y in corner_pts
+                      for px, py in FIXTURE_REACH_POINTS_MM[fixture_model or ""]]
+        corner_margin, (wx, wy) = min((self.corner_margin(x, y), (x, y)) for x, y in corner_pts)
+        margin = min([corner_margin, *(self.corner_margin(x, y) for x, y in parts)])
         if used and corner_margin < 0 and self.refuse_unreachable:
             env = self.envelope
             raise self.fail(r.line, f"region {r.full_name!r} falls outside what the xArm6 reaches with the "
-                                    f"tool pointing down: {what} ({wx:.0f}, {wy:.0f}) mm, {math.hypot(wx, wy):.0f} mm "
+                                    f"tool pointing down: corner ({wx:.0f}, {wy:.0f}) mm, {math.hypot(wx, wy):.0f} mm "
                                     f"from the base, after {t.describe()}; valid: x {env.x_mm[0]:g}..{env.x_mm[1]:g} mm, "
                                     f"y {env.y_mm[0]:g}..{env.y_mm[1]:g} mm (the safety envelope), "
                                     f"{REACH_MIN_MM:g}..{REACH_MAX_MM:g} mm from the base")

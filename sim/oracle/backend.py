@@ -160,7 +160,7 @@ class OracleVLM:
         obj = self._entry(g.target)
         expects = inputs.subgoal.expects_holding
         if expects is not None:
-            rack = rack_skill.rack_of(g.receiver, self._catalog or {n: o.entry for n, o in self._scene().objects.items()})
+            rack = rack_skill.rack_of(g.receiver, self._names())
             if rack is not None:
                 return self._rack.propose(inputs, self._scene(), obj, rack)
         if expects is False:
@@ -179,14 +179,17 @@ class OracleVLM:
                                     looks_over=lambda: perception.still_there(segment, g.receiver, located))
         return perception.pick(inputs, obj)
 
+    def _names(self) -> dict[str, CatalogEntry]:
+        """Scene instance -> its catalog model: the given map, or (built without the scene's
+        names) the snapshot's."""
+        if self._catalog is None:
+            return {n: o.entry for n, o in self._scene().objects.items()}
+        return self._catalog
+
     def _entry(self, name: str) -> CatalogEntry:
         """What the instruction's words name: the catalog model of a scene instance
         (`akita_black_bowl_1` is a black bowl), as a person knows what a ketchup bottle is."""
-        if self._catalog is None:  # built without the scene's names: look them up in the snapshot
-            objects = self._scene().objects
-            catalog = {n: o.entry for n, o in objects.items()}
-        else:
-            catalog = self._catalog
+        catalog = self._names()
         if name in catalog:
             return catalog[name]
         owner = max((n for n in catalog if name.startswith(n + "_")), key=len, default=None)
