@@ -46,7 +46,7 @@ from harness.geometry import rpy_to_matrix
 from harness.roles.inputs import ExecutorInput, TargetView
 from harness.roles.subgoal import Subgoal
 from sim.catalog import CatalogEntry
-from sim.oracle import perception, skills
+from sim.oracle import drawer_grip, perception, skills
 from sim.oracle.view import OracleScene
 
 Proposal = dict[str, Any]
@@ -180,7 +180,7 @@ def plan(instruction: str, target: str, receiver: str, relation: str, scene: Ora
     if drawer is not None and relation == "in":
         obj = _words(target)
         label = drawer_label(*drawer)
-        pick = {"description": f"grasp the {obj} {NEAR_SIDE} and lift it", "target": target,
+        pick = {"description": f"grasp the {obj} {CLEAR_SIDE} and lift it", "target": target,
                 "success_criterion": f"the {obj} is held between the fingers, clear of the table", "expects_holding": True}
         place = {"description": f"put the {obj} into the open {drawer[1]} drawer and release it", "target": label,
                  "success_criterion": f"the {obj} rests inside the {drawer[1]} drawer, released", "expects_holding": False}
@@ -201,11 +201,10 @@ def plan(instruction: str, target: str, receiver: str, relation: str, scene: Ora
     return None
 
 
-NEAR_SIDE = "by its rim on the side towards the robot"
-"""How the plan for a drawer asks for a vessel's grasp: the rim point towards the robot (-x), so
-that the fingers stay clear of the open drawer, which reaches out over the far side of a bowl
-set in front of the cabinet (libero_goal: the open top drawer's front stands over the bowl's +x
-rim, where `perception.rim_pick` grips)."""
+CLEAR_SIDE = "by its rim on the side clear of the open drawer"
+"""How the plan for a drawer asks for a vessel's grasp: at a rim point where the gripper stays
+clear of the drawer it opened, which reaches out over part of a bowl set in front of the cabinet
+(libero_goal; `sim.oracle.drawer_grip`)."""
 
 
 def drawer_open(scene: OracleScene, instance: str, level: str) -> bool:
@@ -332,7 +331,7 @@ def acts_on(subgoal: Subgoal) -> bool:
         return drawer_of(subgoal.target) is not None or knob_of(subgoal.target) is not None \
             or subgoal.description.startswith("push ")
     if subgoal.expects_holding:
-        return NEAR_SIDE in subgoal.description
+        return CLEAR_SIDE in subgoal.description
     return drawer_of(subgoal.target) is not None
 
 
@@ -344,48 +343,26 @@ home, spread +-3 mm): its box centres fall ~11 mm off its axis and 17 mm above i
 views see its inside and upper wall); the near-side grip needs the axis within ~10 mm across the
 fingers' line, and its height decides how far down the wall the pads close (17 mm too high,
 they closed on the lip and slipped off)."""
-NEAR_RIM_INSET_MM = 0.0
-"""The near-side grip aims this far inside the rim: `perception.rim_pick`'s fingers straddle the
-wall +-17.5 mm about the aim, and a bowl's estimate falls 10-20 mm from its axis (its box centres);
-from the far side such an error puts the aim inside the bowl, which the straddle tolerates, but from
-the near side it puts it outside, which it barely does."""
+FALLBACK_SIDE = np.array([-1.0, 0.0])
+"""The grip side where no drawer this Executor opened is known (it was open from the start): the
+rim point towards the robot."""
 
 
-def near_side_shift(inputs: ExecutorInput, obj: CatalogEntry) -> tuple[float, float]:
+def side_shift(inputs: ExecutorInput, obj: CatalogEntry, side: np.ndarray) -> tuple[float, float]:
     """How far (x, y) to shift a rim-gripped vessel's estimate so that `perception`'s rim rule
-    (the rim point along the fingers' axis on the +x side: `perception.rim_offset`) grips and
-    carries it by the opposite rim point, towards the robot, `NEAR_RIM_INSET_MM` inside it: the
-    same shift for the pick and for the place, so the place knows where the centre is."""
+    (the rim point along the fingers' axis on the side of its larger positive component:
+    `perception.rim_offset`) grips, and carries, it by the rim point in `side` from its centre:
+    the same shift for the pick and for the place, so the place knows where the centre is."""
     if obj.grasp != "rim":
         return 0.0, 0.0
     ox, oy = perception.rim_offset(inputs, obj)
-    k = (2.0 * obj.rim_radius_mm - NEAR_RIM_INSET_MM) / max(1e-9, obj.rim_radius_mm)
-    return -k * ox, -k * oy
+    return obj.rim_radius_mm * float(side[0]) - ox, obj.rim_radius_mm * float(side[1]) - oy
 
 
 def _shifted(inputs: ExecutorInput, t: TargetView, pos: tuple[float, float, float]) -> ExecutorInput:
     tool = inputs.robot.tool_pos_mm
     view = t.model_copy(update={"position_mm": pos, "offset_mm": tuple(p - q for p, q in zip(pos, tool, strict=True))})
     return inputs.model_copy(update={"target": view})
-
-
-def pick_near_side(inputs: ExecutorInput, obj: CatalogEntry) -> Proposal:
-    """`perception.pick`, gripping a vessel by its rim point towards the robot (`NEAR_SIDE`):
-    first the fingers' closing axis is turned onto x (a drawer recipe leaves it along the pull),
-    so that the rim point along it is the one towards the robot."""
-    t = inputs.target
-    if t is None or not t.located or t.position_mm is None:
-        return perception.pick(inputs, obj)
-    yaw = skills.yaw_to_align(tool_pose(inputs).finger_axis, (1.0, 0.0, 0.0))
-    if obj.grasp == "rim" and not inputs.robot.holding and abs(yaw) > 5.0:
-        return {"assessment": f"turning the fingers' closing axis onto x ({yaw:+.0f} deg) to grip the rim towards "
-                              "the robot", "done": False,
-                "command": {"actions": [{"type": "rotate", "axis": "+z" if yaw > 0 else "-z", "angle_deg": round(abs(yaw), 1)}]},
-                "expect": "the fingers closing along x"}
-    sx, sy = near_side_shift(inputs, obj)
-    bx, by, bz = BOWL_ESTIMATE_PRIOR if obj.grasp == "rim" and t.position_mm[2] < obj.height_mm else (0.0, 0.0, 0.0)
-    p = t.position_mm
-    return perception.pick(_shifted(inputs, t, (p[0] + sx + bx, p[1] + sy + by, p[2] + bz)), obj)
 
 
 @dataclass
@@ -406,6 +383,9 @@ class FixtureExecutor:
     opened: dict[str, np.ndarray] = field(default_factory=dict)
     """Drawer label -> where its handle is after this Executor opened it: the handle estimate it
     hooked, moved by the pull it made (`OPENED_MM`), its own action's dead reckoning."""
+    grip_side: np.ndarray | None = None
+    """The rim side (unit xy from the vessel's centre) the last pick beside a drawer chose: the
+    place into the drawer knows from it where the held vessel's centre is."""
     notes: list[str] = field(default_factory=list)
 
     def propose(self, inputs: ExecutorInput, scene: OracleScene, held: CatalogEntry | None = None) -> Proposal:
@@ -414,7 +394,7 @@ class FixtureExecutor:
         sub = inputs.subgoal
         if sub.expects_holding:
             assert held is not None
-            return pick_near_side(inputs, held)
+            return self.pick_beside_drawer(inputs, scene, held)
         if sub.expects_holding is False:
             assert held is not None
             return self.place_in_drawer(inputs, scene, held)
@@ -489,6 +469,54 @@ class FixtureExecutor:
             return [], f"the {_words(t.label)} is already at its destination ({dist:.0f} mm)"
         return push_from_inside(c, d, dist, tool), f"push the {_words(t.label)} {dist:.0f} mm"
 
+    def _drawer_frame(self, scene: OracleScene) -> drawer_grip.DrawerFrame | None:
+        """The frame of the drawer this Executor opened last (its handle where the pull left it)."""
+        if not self.opened:
+            return None
+        label, handle = list(self.opened.items())[-1]
+        drawer = drawer_of(label)
+        instance = drawer[0] if drawer is not None else ""
+        yaw = scene.objects[instance].yaw_deg if instance in scene.objects else 0.0
+        return drawer_grip.DrawerFrame((float(handle[0]), float(handle[1])), yaw)
+
+    def pick_beside_drawer(self, inputs: ExecutorInput, scene: OracleScene, obj: CatalogEntry) -> Proposal:
+        """`perception.pick`, gripping a vessel by a rim point where the gripper's housing clears
+        the drawer this Executor opened (`CLEAR_SIDE`, `drawer_grip.grip_side`, chosen on the
+        attempt's first cycle), and after closing sliding it out from under the drawer before
+        lifting it (`drawer_grip.lift_moves`). First the fingers' closing axis is turned onto
+        that side. Without a drawer it opened, the rim point towards the robot, lifted straight."""
+        t = inputs.target
+        if t is None or not t.located or t.position_mm is None or obj.grasp != "rim":
+            return perception.pick(inputs, obj)
+        if tilt_deg(inputs) > 3.0 and not inputs.robot.holding:
+            self.grip_side = None  # chosen again from the estimate with the arm out of the views
+            return {"assessment": f"the tool leans {tilt_deg(inputs):.0f} deg from pointing down (the drawer recipe "
+                                  "stopped tilted); going home first, out of the cameras' way", "done": False,
+                    "command": {"actions": [{"type": "home"}]}, "expect": "the tool pointing down at home"}
+        on_table = t.position_mm[2] < obj.height_mm  # not in the drawer (it may have fallen in)
+        bx, by, bz = BOWL_ESTIMATE_PRIOR if on_table else (0.0, 0.0, 0.0)
+        p = t.position_mm
+        centre = np.array([p[0] + bx, p[1] + by])
+        frame = self._drawer_frame(scene) if on_table else None
+        if inputs.first_cycle or self.grip_side is None:  # once an attempt: estimates move as the arm comes near
+            self.grip_side = FALLBACK_SIDE
+            if frame is not None:
+                self.grip_side, clear = drawer_grip.grip_side(centre, obj.rim_radius_mm, frame)
+                self.notes.append(f"grip side {self.grip_side.round(3).tolist()} clear of the drawer by {clear:.0f} mm")
+        side = self.grip_side
+        yaw = skills.yaw_to_align(tool_pose(inputs).finger_axis, (float(side[0]), float(side[1]), 0.0))
+        if not inputs.robot.holding and abs(yaw) > 5.0:
+            return {"assessment": f"turning the fingers' closing axis ({yaw:+.0f} deg) to grip the rim on the side "
+                                  "clear of the drawer", "done": False,
+                    "command": {"actions": [{"type": "rotate", "axis": "+z" if yaw > 0 else "-z", "angle_deg": round(abs(yaw), 1)}]},
+                    "expect": "the fingers closing along the chosen side"}
+        sx, sy = side_shift(inputs, obj, side)
+        lift: list[tuple[float, float, float]] = [(0.0, 0.0, 100.0)]
+        if frame is not None:
+            tool_at = centre + obj.rim_radius_mm * side
+            lift = drawer_grip.lift_moves(centre, obj.width_mm / 2, frame, tool_at, side)
+        return perception.pick(_shifted(inputs, t, (p[0] + sx + bx, p[1] + sy + by, p[2] + bz)), obj, lift)
+
     def place_in_drawer(self, inputs: ExecutorInput, scene: OracleScene, held: CatalogEntry) -> Proposal:
         """Carry the held thing over the open drawer's inside and set it down on the drawer's
         floor (`perception.place`, with the drawer's inside as a receiver: its floor the model's).
@@ -512,7 +540,8 @@ class FixtureExecutor:
             x, y = t.position_mm[0] + float(d[0]), t.position_mm[1] + float(d[1])
         inside = _drawer_inside(level)
         z = DRAWER_FLOOR_Z_MM[level] + inside.height_mm / 2  # the inside's middle: its bottom is the floor
-        sx, sy = near_side_shift(inputs, held)  # held by the rim towards the robot (`pick_near_side`)
+        side = self.grip_side if self.grip_side is not None else FALLBACK_SIDE
+        sx, sy = side_shift(inputs, held, side)  # held by the rim point on that side (`pick_beside_drawer`)
         pos = (x + sx, y + sy, z)
         return perception.place(_shifted(inputs, t, pos), held, inside, "in")
 

@@ -17,7 +17,7 @@ a wrong box or a stale offset makes it miss exactly as it would make a model mis
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from typing import Any
 
 import numpy as np
@@ -161,12 +161,14 @@ def rim_offset(inputs: ExecutorInput, obj: CatalogEntry) -> tuple[float, float]:
     return ux * obj.rim_radius_mm, uy * obj.rim_radius_mm
 
 
-def rim_pick(inputs: ExecutorInput, obj: CatalogEntry, t: TargetView) -> Proposal:
+def rim_pick(inputs: ExecutorInput, obj: CatalogEntry, t: TargetView,
+             lift: Sequence[tuple[float, float, float]] = ((0.0, 0.0, 100.0),)) -> Proposal:
     """A vessel too wide for the fingers (bowls, the ramekin, mugs), held by its wall: one finger
     inside, one outside (the geometry of `sim.oracle.skills.rim_grasp`). First cycle: open to the
-    wall plus 32 mm, rise clear, travel over the rim point nearest the tool along the fingers'
-    axis from the estimated centre; next: descend until the pads' bottom is 22 mm below the rim,
-    close, lift. The rim's radius, height and wall are the catalog's (prior knowledge)."""
+    wall plus 32 mm, rise clear, travel over the rim point along the fingers' axis from the
+    estimated centre (`rim_offset`); next: descend until the pads' bottom is `RIM_PAD_DEPTH_MM`
+    below the rim, close, then the `lift` moves (straight up 100 mm unless told). The rim's radius,
+    height and wall are the catalog's (prior knowledge)."""
     assert t.position_mm is not None and t.offset_mm is not None
     r = inputs.robot
     tx, ty, tz = r.tool_pos_mm
@@ -188,7 +190,7 @@ def rim_pick(inputs: ExecutorInput, obj: CatalogEntry, t: TargetView) -> Proposa
                 "command": {"actions": actions}, "expect": "one finger over the inside of the wall, one outside"}
     gz = rim_top - RIM_PAD_DEPTH_MM + skills.PAD_BELOW_TCP_MM
     actions = _moves((0, 0, gz - tz)) if abs(gz - tz) > Z_TOL_MM else []
-    actions += [{"type": "gripper", "state": "close"}] + _moves((0, 0, 100.0))
+    actions += [{"type": "gripper", "state": "close"}] + [a for move in lift for a in _moves(move)]
     return {"assessment": f"over the rim of the {words(obj.name)}; descending onto its wall, closing, lifting",
             "done": False, "command": {"actions": actions}, "expect": "the vessel held by its rim, lifted"}
 
@@ -205,8 +207,10 @@ def split_moves(actions: list[dict[str, Any]], limit_mm: float = MAX_MOVE_MM) ->
     return out
 
 
-def pick(inputs: ExecutorInput, obj: CatalogEntry) -> Proposal:
-    """Approach the estimate, descend to the catalog grasp height, close; lift once held."""
+def pick(inputs: ExecutorInput, obj: CatalogEntry,
+         rim_lift: Sequence[tuple[float, float, float]] = ((0.0, 0.0, 100.0),)) -> Proposal:
+    """Approach the estimate, descend to the catalog grasp height, close; lift once held.
+    `rim_lift`: the moves after a rim grasp closes (`rim_pick`)."""
     r, t = inputs.robot, inputs.target
     tx, ty, tz = r.tool_pos_mm
     label = words(obj.name)
@@ -237,7 +241,7 @@ def pick(inputs: ExecutorInput, obj: CatalogEntry) -> Proposal:
         return _not_located(inputs)
     assert t is not None and t.offset_mm is not None
     if obj.grasp == "rim":
-        return rim_pick(inputs, obj, t)
+        return rim_pick(inputs, obj, t, rim_lift)
     dx, dy, _ = t.offset_mm
     dist = math.hypot(dx, dy)
     actions: list[dict[str, Any]] = []

@@ -23,8 +23,8 @@ from sim import fixtures as fx
 from sim.bddl.mapping import TABLE_TRANSFORM
 from sim.catalog import get_entry
 from sim.libero_table import build_libero_spec
+from sim.oracle import drawer_grip, skills
 from sim.oracle import fixture_policy as fp
-from sim.oracle import skills
 from sim.oracle.view import ObjectView, OracleScene
 from sim.tasks.predicates import Relation
 from sim.world import ObjectState, WorldSnapshot
@@ -66,7 +66,7 @@ def test_a_drawer_is_opened_before_the_bowl_goes_in_and_the_place_targets_the_dr
     subs = p["subgoals"]
     assert [s["target"] for s in subs] == ["wooden_cabinet_1_cabinet_top", "akita_black_bowl_1", "wooden_cabinet_1_cabinet_top"]
     assert [s["expects_holding"] for s in subs] == [None, True, False]
-    assert fp.NEAR_SIDE in subs[1]["description"]
+    assert fp.CLEAR_SIDE in subs[1]["description"]
     # already open (a replan): pick and place only; already held: place only
     opened = _scene(joints={"wooden_cabinet_1/top_level": -0.15})
     again = _plan("Open the top layer of the drawer and put the bowl inside", "akita_black_bowl_1",
@@ -225,10 +225,10 @@ def test_the_knob_is_gripped_at_the_corrected_estimate_across_its_ridge() -> Non
     assert 0.0 + moves[1] == pytest.approx(est[1] + fp.KNOB_XY_PRIOR[1], abs=0.2)
 
 
-def test_the_near_side_pick_turns_the_fingers_onto_x_then_grips_the_rim_towards_the_robot() -> None:
+def test_without_a_drawer_it_opened_the_pick_turns_the_fingers_onto_x_and_grips_the_rim_towards_the_robot() -> None:
     ex = fp.FixtureExecutor()
     bowl = get_entry("black_bowl")
-    sub = Subgoal(description=f"grasp the akita black bowl 1 {fp.NEAR_SIDE} and lift it", target="akita_black_bowl_1",
+    sub = Subgoal(description=f"grasp the akita black bowl 1 {fp.CLEAR_SIDE} and lift it", target="akita_black_bowl_1",
                   success_criterion="held", expects_holding=True)
     assert fp.acts_on(sub)
     est = (490.0, 70.0, 25.0)
@@ -238,9 +238,51 @@ def test_the_near_side_pick_turns_the_fingers_onto_x_then_grips_the_rim_towards_
     go = ex.propose(_inputs(sub, _view(sub.target, est), rpy=along_x), _scene(), bowl)
     moves = _total([go["command"]])
     axis = (est[0] + fp.BOWL_ESTIMATE_PRIOR[0], est[1] + fp.BOWL_ESTIMATE_PRIOR[1])  # the estimate, corrected
-    aim = axis[0] - bowl.rim_radius_mm + fp.NEAR_RIM_INSET_MM  # the rim point towards the robot
+    aim = axis[0] - bowl.rim_radius_mm  # the rim point towards the robot (`FALLBACK_SIDE`)
     assert 472.0 + moves[0] == pytest.approx(aim, abs=0.6)
     assert moves[1] == pytest.approx(axis[1], abs=0.6)
+
+
+def _finger_rpy(side: np.ndarray) -> Vec:
+    """The tool pointing down with its fingers' closing axis (tool y) along `side`."""
+    return (180.0, 0.0, math.degrees(math.atan2(side[0], -side[1])))
+
+
+def test_beside_the_drawer_it_opened_the_pick_grips_a_rim_side_clear_of_it_and_slides_the_bowl_out() -> None:
+    ex = fp.FixtureExecutor()
+    bowl = get_entry("black_bowl")
+    ex.opened["wooden_cabinet_1_cabinet_top"] = np.array([559.0, -169.0, 179.3])  # libero_goal seed 3, pulled out
+    scene = _scene()
+    scene.objects["wooden_cabinet_1"] = ObjectView("wooden_cabinet_1", get_entry("wooden_cabinet"), (417.0, -391.0, 0.0),
+                                                   149.0, 0.0, False)  # its seed-3 place on libero_goal's turned table
+    sub = Subgoal(description=f"grasp the akita black bowl 1 {fp.CLEAR_SIDE} and lift it", target="akita_black_bowl_1",
+                  success_criterion="held", expects_holding=True)
+    centre = np.array([440.0, -122.0])
+    est = (centre[0] - fp.BOWL_ESTIMATE_PRIOR[0], centre[1] - fp.BOWL_ESTIMATE_PRIOR[1], 25.0 - fp.BOWL_ESTIMATE_PRIOR[2])
+    turn = ex.propose(_inputs(sub, _view(sub.target, est)), scene, bowl)
+    assert turn["command"]["actions"][0]["type"] == "rotate" and not turn["done"]
+    side = ex.grip_side
+    assert side is not None and "clear of the drawer" in ex.notes[-1]
+    frame = drawer_grip.DrawerFrame((559.0, -169.0), 149.0)
+    assert frame.clearance_mm(drawer_grip.housing_outline(centre + bowl.rim_radius_mm * side, side)) > 15.0
+    assert frame.clearance_mm(drawer_grip.housing_outline(centre + bowl.rim_radius_mm * fp.FALLBACK_SIDE,
+                                                          fp.FALLBACK_SIDE)) < 0.0  # the rim towards the robot: under the drawer
+    history = ("turned",)
+    go = ex.propose(_inputs(sub, _view(sub.target, est), history, rpy=_finger_rpy(side)), scene, bowl)
+    aim = np.array([472.0, 0.0]) + _total([go["command"]])[:2]
+    assert aim == pytest.approx(centre + bowl.rim_radius_mm * side, abs=0.6)
+    over = (float(aim[0]), float(aim[1]), 360.0)
+    down = ex.propose(_inputs(sub, _view(sub.target, est, over), history + ("over",), tool=over, rpy=_finger_rpy(side)),
+                      scene, bowl)
+    acts = down["command"]["actions"]
+    close = acts.index({"type": "gripper", "state": "close"})
+    after = _total([{"actions": acts[close + 1:]}])
+    slide = drawer_grip.slide_out(centre, bowl.width_mm / 2, frame)
+    assert slide is not None
+    assert np.linalg.norm(slide) > 20.0 and after[:2] == pytest.approx(slide, abs=0.2)
+    assert after[2] == pytest.approx(100.0, abs=0.2)
+    assert acts[close + 1] == {"type": "move", "direction": "up", "distance_mm": drawer_grip.LIFT_OFF_MM}
+    assert len(acts) <= fp.MAX_ACTIONS
 
 
 def test_the_place_into_a_drawer_goes_over_its_inside_from_the_handle_it_opened() -> None:
@@ -254,7 +296,7 @@ def test_the_place_into_a_drawer_goes_over_its_inside_from_the_handle_it_opened(
     out = ex.propose(_inputs(sub, _view(sub.target, (590.0, -10.0, 170.0), tool), tool=tool, rpy=along_x, holding=True),
                      _scene(), bowl)
     moves = _total([out["command"]])
-    centre_x = tool[0] + moves[0] + bowl.rim_radius_mm - fp.NEAR_RIM_INSET_MM  # held at the rim towards the robot
+    centre_x = tool[0] + moves[0] + bowl.rim_radius_mm  # no pick chose a side: held at the rim towards the robot
     inside = np.array([614.0, 79.0]) + fp.to_world(fp.DRAWER_INSIDE_FROM_HANDLE, CABINET_YAW)
     assert centre_x == pytest.approx(inside[0], abs=1.0) and tool[1] + moves[1] == pytest.approx(inside[1], abs=1.0)
 
