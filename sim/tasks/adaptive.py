@@ -6,9 +6,8 @@ to 1, 2 or 3 times (each later displacement needs its trigger to be reached agai
 ("prompt_shift"): the instruction is replaced at a physical trigger (during transport toward the
 original receiver, or during the pre-grasp approach) and the scene is kept.
 
-Objects are LIBERO's (sim.catalog). Stand-in where a task still differs from the paper's table:
-alphabet soup for orange juice (issue 12 brings the paper's objects and the missing wine-rack,
-stove and obstacle tasks).
+Objects are LIBERO's (sim.catalog), the paper's own. Not yet here (issue 12): scene shift task 3
+(the wine bottle on the rack) and prompt shift tasks 3 and 4 (the stove, the obstacle).
 
 Both are online suites: their episodes have a 600 s wall-clock budget (appendix F, "Episode
 setup and budget"), the base suites' 450 s.
@@ -60,7 +59,7 @@ SCENE_SHIFT_TASKS: tuple[TaskSpec, ...] = _online(
                     "chocolate_pudding", "black_bowl", "in", ("milk",), 2, 7),
     _target_shift("shift_target_salad_dressing_tray", "put the salad dressing in the wooden tray", "salad_dressing",
                   "wooden_tray", ("cream_cheese",), 3, 8),
-    _target_shift("shift_target_alphabet_soup_basket", "put the alphabet soup in the basket", "alphabet_soup",
+    _target_shift("shift_target_orange_juice_basket", "put the orange juice in the basket", "orange_juice",
                   "basket", ("ketchup",), 3, 9),
     _receiver_shift("shift_receiver_butter_bowl", "put the butter in the bowl", "butter", "black_bowl", "in",
                     ("alphabet_soup",), 3, 10),
