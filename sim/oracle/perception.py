@@ -24,6 +24,7 @@ import numpy as np
 
 from harness.geometry import rpy_to_matrix
 from harness.roles.inputs import ExecutorInput, TargetView
+from harness.safety import SafetyEnvelope
 from sim.catalog import CatalogEntry
 from sim.oracle import skills
 from sim.oracle.noise import NoiseSource
@@ -264,6 +265,12 @@ def pick(inputs: ExecutorInput, obj: CatalogEntry,
 
 
 MOVED_AWAY = "is no longer where it was located in the camera views"
+FULL_OPEN_MM = SafetyEnvelope().max_gripper_width_mm  # what a plain "open" gives (the controller's limit)
+RELEASE_CLEAR_MM = 10.0
+"""A release opens the fingers this far beyond what they hold on either side, not all the way: in a
+basket (114 mm inside) fully open fingers reach within 7 mm of its walls, so a receiver estimate
+off by more (a tall basket's box centres fall 15-20 mm outwards) jams a finger on the wall and the
+object stays in the hand."""
 MAX_WAITS = 2
 
 
@@ -313,7 +320,9 @@ def place(inputs: ExecutorInput, obj: CatalogEntry, receiver: CatalogEntry, rela
     rec_bottom = max(0.0, t.position_mm[2] - receiver.height_mm / 2)
     release_z = rec_bottom + receiver.floor_top_mm + 12.0 + hang
     actions = _moves((0, 0, release_z - tz)) if abs(release_z - tz) > Z_TOL_MM else []
-    actions.append({"type": "gripper", "state": "open"})
+    width = r.gripper_width_mm + 2 * RELEASE_CLEAR_MM
+    actions.append({"type": "gripper", "state": "open"} if width >= FULL_OPEN_MM else
+                   {"type": "gripper", "state": "open", "width_mm": round(width, 1)})
     actions += _moves((0, 0, 80.0))
     return {"assessment": f"above the {rec}; lowering and releasing", "done": True,
             "command": {"actions": actions}, "expect": f"the object rests {relation} the receiver"}
