@@ -36,7 +36,10 @@ class JobCreate(BaseModel):
         "`openai`: one of the server's configured endpoints by name, and one of its models (GET /backends); "
         "a base_url is refused; `replay`: recorded exchanges). Recording and replay "
         "files are paths relative to the server's data directory"))
-    clock: Literal["paused", "realtime"] = "paused"
+    clock: Literal["paused", "realtime"] | None = Field(default=None, description=(
+        "'paused': the world waits while models think; 'realtime': physics keeps running; unset: each "
+        "task's own (realtime for the online suites scene_shift, prompt_shift, dynamic_manipulation, "
+        "dynamic_reasoning; paused for the base suites)"))
     ablations: list[Ablation] = Field(default=[], max_length=len(ABLATIONS))
     budgets: Budgets | None = None
     perturb: str | None = Field(default=None, max_length=40, description=(
@@ -112,7 +115,7 @@ class JobOut(BaseModel):
     tasks: list[str]
     seeds: list[int]
     backend: dict[str, Any]
-    clock: str
+    clock: str | None = None
     ablations: list[str]
     perturb: str | None = None
     progress: Progress

@@ -119,7 +119,7 @@ class Service:
                             success_rate=round(successes / done, 4) if done else None, **by_status)
         return JobOut(id=row.id, status=row.status, created_at=row.created_at,  # type: ignore[arg-type]
                       updated_at=row.updated_at, tasks=spec.get("tasks", []), seeds=spec.get("seeds", []),
-                      backend=spec.get("backend", {}), clock=spec.get("clock", "paused"),
+                      backend=spec.get("backend", {}), clock=spec.get("clock"),
                       ablations=spec.get("ablations", []), perturb=spec.get("perturb"), progress=progress,
                       episode_ids=episode_ids)
 

@@ -187,6 +187,22 @@ def variant_entry(model: str, look: ObjectLook | None) -> CatalogEntry:
     return _VARIANTS[name]
 
 
+def named_variant(name: str, model: str, look: ObjectLook, description: str) -> CatalogEntry:
+    """A variant of `model` drawn with `look`, known to get_entry by a plain `name` of its own
+    (`green_ketchup`): for tasks whose instruction names a colour, where the instance name is the
+    catalog name. A tint colours the entry's `rgba` (what viewers draw it in) as it does the model.
+    Registering the same name again returns the entry made first."""
+    if name in CATALOG:
+        raise ValueError(f"{name!r} is a catalog model already")
+    if name not in _VARIANTS:
+        entry = variant_entry(model, look)
+        rgba = entry.rgba
+        if look.rgba is not None and not look.paint:  # a tint multiplies: so does the colour viewers draw it in
+            rgba = tuple(round(a * b, 3) for a, b in zip(entry.rgba, look.rgba, strict=True))  # type: ignore[assignment]
+        _VARIANTS[name] = replace(entry, name=name, description=description, rgba=rgba)
+    return _VARIANTS[name]
+
+
 OBJECT_NAMES: tuple[str, ...] = tuple(n for n, e in CATALOG.items() if e.kind == "object")
 RECEIVER_NAMES: tuple[str, ...] = tuple(n for n, e in CATALOG.items() if e.is_receiver and e.kind != "fixture")
 FIXTURE_NAMES: tuple[str, ...] = tuple(n for n, e in CATALOG.items() if e.kind == "fixture")

@@ -18,8 +18,10 @@ from harness.geometry import rpy_to_matrix
 from harness.operator import OperatorChannel
 from harness.robot import CancelToken, WaitStep
 from harness.vlm.protocol import VLM
+from sim.armsim import CONTROL_DT
 from sim.cameras import CAMERAS_ENV
 from sim.catalog import get_entry
+from sim.conveyor import Conveyor
 from sim.oracle import Goal, ObjectView, OracleMode, OracleScene, OracleVLM
 from sim.oracle.goal_parse import parse_goal
 from sim.oracle.noise import OracleNoise
@@ -29,8 +31,6 @@ from sim.tasks.interventions import Fired, ReplaceInstruction, make_tracker
 from sim.tasks.judge import GoalCheck, judge_tree, simple_goal
 from sim.tasks.spec import TaskSpec
 from sim.world import WorldSnapshot
-
-SETTLE_S = 0.5
 
 
 def oracle_scene(snap: WorldSnapshot, judged: GoalCheck | None = None) -> OracleScene:
@@ -82,8 +82,10 @@ class TaskEnv:
         self.seed = seed
         self.goal = Goal(task.instruction, task.target, task.receiver, task.relation)
         self._intervention_prompt = ""
+        belt = task.belt(seed)
         scene = build_scene(task.layout(seed), arena=task.arena, initial_joints=task.initial_joints,
-                            environment=task.environment)
+                            environment=task.environment, belt=belt)
+        self.conveyor = Conveyor(belt) if belt is not None else None
         self.robot = SimRobot(scene, clock=clock, depth=depth, cameras=task_cameras(task))
         home = self.robot.state()
         self.home_pos_mm, self.home_rpy_deg = home.tool_pos_mm, home.tool_rpy_deg
@@ -137,17 +139,20 @@ class TaskEnv:
             episode.log.emit(ScenePosesPayload(bodies=bodies))
 
         streamer = self.robot.pose_streamer(emit_poses)
-        for hook in (tracker.control_hook, streamer):
+        hooks = (tracker.control_hook, streamer) if self.conveyor is None else \
+            (self.conveyor.control_hook, tracker.control_hook, streamer)
+        for hook in hooks:
             self.robot.add_control_hook(hook)
         self.robot.reset_clock_stats()
         try:
             result = episode.run()
         finally:
-            for hook in (tracker.control_hook, streamer):
+            for hook in hooks:
                 self.robot.remove_control_hook(hook)
         clock = self.robot.clock_stats()  # realtime: how far the simulation fell behind wall time
         if result.failure != "emergency_stop":
-            self.robot.execute(WaitStep(SETTLE_S), CancelToken())  # let the scene come to rest before judging
+            # let the scene come to rest before judging (the paper's settling steps)
+            self.robot.execute(WaitStep(self.task.settle_steps * CONTROL_DT), CancelToken())
         check = self.success()
         failure = None if check.success else (result.failure or "predicate_failed")
         return {
@@ -174,6 +179,7 @@ class TaskEnv:
             "episode_id": result.episode_id,
             "final_instruction": self.goal.instruction,
             "interventions": tracker.summary(),
+            "conveyor": None if self.conveyor is None else self.conveyor.summary(),
             "perturbation": self.task.perturbation,
         }
 

@@ -21,6 +21,7 @@ import numpy as np
 
 from sim.cameras import add_cameras
 from sim.catalog import CatalogEntry, get_entry
+from sim.conveyor import ConveyorSpec, add_belt
 from sim.errors import SceneError
 from sim.libero_assets import add_object, add_texture_material
 from sim.xarm6 import add_xarm6, set_model_options
@@ -155,9 +156,11 @@ def _add_environment(spec: mujoco.MjSpec, arena: str) -> None:
                         pos=pos, rgba=[0.4, 0.4, 0.42, 1], contype=0, conaffinity=0)
 
 
-def build_spec(placements: Sequence[Placement], arena: str = "table", environment: object | None = None) -> mujoco.MjSpec:
+def build_spec(placements: Sequence[Placement], arena: str = "table", environment: object | None = None,
+               belt: ConveyorSpec | None = None) -> mujoco.MjSpec:
     """The scene's MjSpec (not compiled), for callers that want to add things of their own.
-    `environment`: a LIBERO-PRO scene variant (sim.perturb.EnvironmentVariant) restyling the arena."""
+    `environment`: a LIBERO-PRO scene variant (sim.perturb.EnvironmentVariant) restyling the arena;
+    `belt`: a conveyor drawn on the table (`sim.conveyor.add_belt`)."""
     spec = mujoco.MjSpec()
     spec.modelname = "motormind_scene"
     set_model_options(spec)
@@ -167,6 +170,8 @@ def build_spec(placements: Sequence[Placement], arena: str = "table", environmen
     spec.geom("table").rgba = [1.0, 1.0, 1.0, 1.0]
     add_xarm6(spec)
     add_cameras(spec)
+    if belt is not None:
+        add_belt(spec, belt)
     seen: set[str] = set()
     for p in placements:
         if p.name in seen:
@@ -195,13 +200,14 @@ def subtree_bodies(model: mujoco.MjModel, root: int) -> list[int]:
 
 
 def build_scene(placements: Sequence[Placement | tuple[str, str, float, float, float]], arena: str = "table",
-                initial_joints: dict[str, float] | None = None, environment: object | None = None) -> Scene:
+                initial_joints: dict[str, float] | None = None, environment: object | None = None,
+                belt: ConveyorSpec | None = None) -> Scene:
     """Compile a scene from placements (Placement objects or plain 5-tuples), fixture joints at
     `initial_joints` (`<instance>/<joint>`: m or rad) when it starts. Raises SceneError for
     duplicate names, overlapping footprints or an unknown joint."""
     pl = tuple(p if isinstance(p, Placement) else Placement(*p) for p in placements)
     check_overlaps(pl)
-    model = build_spec(pl, arena, environment).compile()
+    model = build_spec(pl, arena, environment, belt).compile()
     items: dict[str, SceneItem] = {}
     for p in pl:
         entry = get_entry(p.catalog)

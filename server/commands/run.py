@@ -58,8 +58,9 @@ def add_run_arguments(p: argparse.ArgumentParser) -> None:
                    help=f"switch a component off (repeatable): {', '.join(ABLATIONS)}")
     h.add_argument("--schedule", choices=("concurrent", "sync"), default="concurrent",
                    help="'sync' makes monitoring and memory block the main loop")
-    h.add_argument("--clock", choices=("paused", "realtime"), default="paused",
-                   help="'paused': the world waits while models think; 'realtime': physics keeps running")
+    h.add_argument("--clock", choices=("paused", "realtime"), default=None,
+                   help="'paused': the world waits while models think; 'realtime': physics keeps running "
+                        "(default: the task's, realtime for the online suites, paused for the base suites)")
     h.add_argument("--wall-budget", type=float, default=None, help="episode wall-clock budget in seconds (default 450)")
 
 
@@ -111,7 +112,7 @@ def cmd_run(args: argparse.Namespace) -> int:
         progress(f"task {task.id} seed {args.seed}: {task.instruction!r} with backend {spec.label()}")
         if task.perturbation is not None:
             progress(f"condition {task.perturbation['perturb']}: {task.perturbation['description']}")
-    with TaskEnv(task, seed=args.seed, clock=args.clock) as env:
+    with TaskEnv(task, seed=args.seed, clock=args.clock or task.clock) as env:
         summary = env.run_episode(config, backend=spec.build(env), progress=progress)
     summary["backend_label"] = spec.label()
     if args.json:

@@ -172,7 +172,7 @@ class JobRunner:
     def _launch(self, ep: EpisodeRow) -> None:
         job = self.store.get_job(ep.job_id)
         spec = dict(job.spec if job else {})
-        worker_spec = {"episode_id": ep.id, "task": ep.task, "seed": ep.seed, "clock": spec.get("clock", "paused"),
+        worker_spec: dict[str, Any] = {"episode_id": ep.id, "task": ep.task, "seed": ep.seed, "clock": spec.get("clock"),
                        "perturb": spec.get("perturb"),
                        "backend": spec.get("backend") or {"name": "oracle"},
                        "data_dir": self.data_dir,

@@ -121,7 +121,7 @@ def run_worker(spec: dict[str, Any], out: Connection, cmd: Connection) -> None:
         task = get_task(spec["task"])
         if spec.get("perturb"):
             task = perturbed_task(task, spec["perturb"])
-        with TaskEnv(task, seed=int(spec["seed"]), clock=spec.get("clock", "paused")) as env:
+        with TaskEnv(task, seed=int(spec["seed"]), clock=spec.get("clock") or task.clock) as env:
             summary = env.run_episode(config, backend=make_backend(spec.get("backend") or {}, env, spec["data_dir"],
                                                                    spec.get("endpoint")), sinks=[sink],
                                       operator=operator, frame_sink=frame_sink, episode_id=spec["episode_id"])

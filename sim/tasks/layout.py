@@ -8,8 +8,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from sim.catalog import get_entry
+from sim.conveyor import ConveyorSpec, Rider
 from sim.errors import SimError
-from sim.scene import Placement
+from sim.scene import Placement, footprint_gap_mm
 
 
 @dataclass(frozen=True)
@@ -78,3 +79,57 @@ def _sample_one(rng: np.random.Generator, catalog: str, region: Region, jitter: 
             yaw = float(rng.uniform(-jitter, jitter)) if jitter > 0 else 0.0
             return Placement(catalog, catalog, round(x, 1), round(y, 1), round(yaw, 1))
     raise SimError(f"could not place {catalog!r} without overlap in x {region.x}, y {region.y}")
+
+
+# ---- conveyor tasks ------------------------------------------------------------------------------
+RIDER_SPACING_MM = 150.0  # between riders' nominal starts along the belt (two mugs side by side fit)
+RIDER_FIRST_MM = 70.0
+RIDER_JITTER_MM = (15.0, 20.0, 20.0)  # along, across (mm), yaw (deg)
+BELT_RECEIVER_Y_MM = (150.0, 190.0)  # a receiver beside the belt, this far to the left or right
+
+
+def seed_riders(belt: ConveyorSpec, names: tuple[str, ...], seed: int) -> ConveyorSpec:
+    """`belt` carrying `names` in an order and at places that follow from `seed` (the order is
+    `belt.order`, downstream first, where it is given): nominal starts `RIDER_SPACING_MM` apart
+    from `RIDER_FIRST_MM`, jittered along, across and in yaw."""
+    rng = np.random.default_rng(seed)
+    order = [names[i] for i in rng.permutation(len(names))]
+    if belt.order:
+        if sorted(belt.order) != sorted(names):
+            raise SimError(f"the belt's order {belt.order} does not name its riders {names}")
+        order = list(reversed(belt.order))  # slots run from the belt's start (upstream)
+    ja, jc, jy = RIDER_JITTER_MM
+    across = max(0.0, min(jc, belt.width_mm / 2 - 40.0))
+    riders = tuple(Rider(n, round(min(belt.length_mm, RIDER_FIRST_MM + k * RIDER_SPACING_MM + float(rng.uniform(-ja, ja))), 1),
+                         round(float(rng.uniform(-across, across)), 1), round(float(rng.uniform(-jy, jy)), 1))
+                   for k, n in enumerate(order))
+    return ConveyorSpec(belt.start_xy_mm, belt.heading_deg, belt.length_mm, belt.width_mm, belt.speed_mm_s, riders,
+                        belt.order)
+
+
+def conveyor_layout(seed: int, belt: ConveyorSpec, receivers: tuple[str, ...], clearance_mm: float = 25.0) -> list[Placement]:
+    """The riders where the belt starts them, and the receivers on the table on the robot's side of
+    the belt (left or right by `seed`; a second receiver on the other side): long side along the
+    belt, their far edge `clearance_mm` short of the belt's near edge (farther back where a rider
+    sticks out over it: a mug's handle), `BELT_RECEIVER_Y_MM` out."""
+    rng = np.random.default_rng(seed + 7919)
+    placed = []
+    for r in belt.riders:
+        x, y = belt.point_mm(r.start_mm, r.offset_mm)
+        placed.append(Placement(r.name, r.name, round(x, 1), round(y, 1), r.yaw_deg))
+    near_edge = min(belt.point_mm(0.0, -belt.width_mm / 2)[0], belt.point_mm(0.0, belt.width_mm / 2)[0])
+    flip = bool(rng.integers(0, 2))
+    for k, name in enumerate(receivers):
+        hx, hy, _ = get_entry(name).half_extents_mm
+        yaw = 90.0 if hx > hy else 0.0  # its long side along the belt (x is across it)
+        half_across = hy if yaw else hx
+        x = near_edge - clearance_mm - half_across - float(rng.uniform(0.0, 10.0))
+        y = float(rng.uniform(*BELT_RECEIVER_Y_MM)) * (-1.0 if flip != bool(k % 2) else 1.0)
+        for back in np.arange(0.0, 81.0, 5.0):  # back towards the robot, past what sticks out over the edge
+            p = Placement(name, name, round(x - float(back), 1), round(y, 1), yaw)
+            if all(footprint_gap_mm(p, q) >= clearance_mm for q in placed):
+                break
+        else:
+            raise SimError(f"{name!r} does not fit beside the belt at ({x:.0f}, {y:.0f}) mm")
+        placed.append(p)
+    return placed

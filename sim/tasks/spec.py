@@ -8,16 +8,22 @@ from typing import TYPE_CHECKING
 
 from harness.config import Budgets
 from sim.catalog import get_entry
+from sim.conveyor import ConveyorSpec
 from sim.tasks.intervention_spec import InterventionSpec
-from sim.tasks.layout import Placement, sample_layout
+from sim.tasks.layout import Placement, conveyor_layout, sample_layout, seed_riders
 from sim.tasks.predicates import Relation
 
 if TYPE_CHECKING:
     from sim.bddl.mapping import GoalTree, MappedTask
+    from sim.robot import Clock
     from sim.tasks.predicates import RegionBox
 
 BASE_WALL_CLOCK_S = Budgets().wall_clock_s  # the base suites: the paper's 450 s setting
 ONLINE_WALL_CLOCK_S = 600.0  # the online (adaptive) suites: "a 600 s wall-clock budget" (appendix F)
+ONLINE_SUITES = frozenset({"scene_shift", "prompt_shift", "dynamic_manipulation", "dynamic_reasoning"})
+"""The paper's online evaluation (appendix F): its episodes run on the realtime clock by default."""
+SETTLE_STEPS = 10  # control periods the scene gets to come to rest before it is judged (appendix F: 10 ...)
+DYNAMIC_SETTLE_STEPS = 32  # ... and 32 for the dynamic suites
 
 
 @dataclass(frozen=True)
@@ -59,6 +65,10 @@ class TaskSpec:
     perturbation: dict[str, object] | None = field(default=None, compare=False)
     looks: dict[str, object] = field(default_factory=dict, compare=False, repr=False)
     environment: object | None = field(default=None, compare=False, repr=False)
+    conveyor: ConveyorSpec | None = field(default=None, compare=False)
+    settle_steps: int = SETTLE_STEPS
+    """Control periods (50 ms) the scene settles after the episode before the predicate judges it."""
+    """A belt the target and the distractors ride (its riders are placed per seed: `belt`)."""
 
     def __post_init__(self) -> None:
         if not self.wall_clock_s > 0:
@@ -83,6 +93,12 @@ class TaskSpec:
             if missing:
                 raise ValueError(f"task {self.id}: intervention {iv.describe()!r} names {sorted(missing)}, "
                                  f"which the layout does not place")
+
+    @property
+    def clock(self) -> Clock:
+        """The clock an episode of this task runs on unless told: "realtime" (physics keeps running
+        while the models think) for the online suites, "paused" for the base suites."""
+        return "realtime" if self.suite in ONLINE_SUITES else "paused"
 
     @property
     def arena(self) -> str:
@@ -124,10 +140,20 @@ class TaskSpec:
             from sim.tasks.libero_layout import sample_bddl_layout
 
             return sample_bddl_layout(self.libero, seed)
+        belt = self.belt(seed)
+        if belt is not None:
+            return conveyor_layout(seed, belt, (self.receiver, *((self.second_receiver,) if self.second_receiver else ())))
         if self.second_receiver is None and not self.extra_targets:
             return sample_layout(seed, self.target, self.receiver, self.distractors)
         return sample_layout(seed, self.target, self.receiver, self.distractors,
                              second_receiver=self.second_receiver, extra_targets=self.extra_targets)
+
+    def belt(self, seed: int) -> ConveyorSpec | None:
+        """The task's belt with its riders (the target, the extra targets and the distractors)
+        where `seed` starts them; None for a task without one."""
+        if self.conveyor is None:
+            return None
+        return seed_riders(self.conveyor, (self.target, *self.extra_targets, *self.distractors), seed)
 
     def describe(self) -> dict[str, object]:
         return {

@@ -7,7 +7,7 @@ import numpy as np
 
 import sim  # noqa: F401  (sets MUJOCO_GL)
 from sim.armsim import ArmSim
-from sim.catalog import CATALOG, OBJECT_NAMES, RECEIVER_NAMES
+from sim.catalog import CATALOG, OBJECT_NAMES, RECEIVER_NAMES, get_entry
 from sim.gripper import MAX_GAP_M
 from sim.scene import Placement, build_scene
 from sim.tasks import list_tasks
@@ -60,7 +60,7 @@ def test_catalog_is_graspable_and_distinct() -> None:
     assert len(set(descriptions)) == len(descriptions)
     for task in list_tasks():  # what one scene shows is told apart by colour (the streamed scene's rgba)
         models = {p.catalog for p in task.layout(0)}
-        colours = {tuple(round(c, 2) for c in CATALOG[m].rgba) for m in models}
+        colours = {tuple(round(c, 2) for c in get_entry(m).rgba) for m in models}
         assert len(colours) == len(models), task.id
 
 
