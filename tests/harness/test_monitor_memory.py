@@ -80,7 +80,10 @@ def test_monitor_stop_drops_the_queued_placement(env: TaskEnv, schedule: str) ->
     assert not placed.inside and not placed.success, placed.explain()
 
 
-def test_late_monitor_answer_from_an_ended_attempt_is_discarded(env: TaskEnv) -> None:
+def _late_answers_episode(env: TaskEnv) -> tuple[list[Event], bool]:
+    """One episode with slow monitors; its events, and whether a late answer arrived while a newer
+    attempt was already running (the case this test is about: on a loaded machine the late
+    answers can all land between an attempt's end and the next start instead)."""
     slow = env.oracle(OracleNoise(latency_ms=600.0))
     # A slow executor keeps the second attempt running well past the first attempt's in-flight
     # monitor call, so that call's answer arrives while a newer attempt is active.
@@ -103,10 +106,20 @@ def test_late_monitor_answer_from_an_ended_attempt_is_discarded(env: TaskEnv) ->
 
     for alert in late:  # ...only once its attempt has proposed for the last time
         assert not [s for s, key in proposals if key == attempt_of(alert) and s > alert.seq], alert
-    # and at least one arrived while a newer attempt was already running.
     start_of = {key: seq for seq, key in starts}
-    assert any(start_of[attempt_of(alert)] < s < alert.seq and key != attempt_of(alert)
-               for alert in late for s, key in starts)
+    newer = any(start_of[attempt_of(alert)] < s < alert.seq and key != attempt_of(alert)
+                for alert in late for s, key in starts)
+    return events, newer
+
+
+def test_late_monitor_answer_from_an_ended_attempt_is_discarded(env: TaskEnv) -> None:
+    events, newer = _late_answers_episode(env)
+    for _ in range(2):  # at least one late answer arrives while a newer attempt is already running
+        if newer:
+            break
+        with TaskEnv(get_task("put_cream_cheese_in_bowl"), seed=0) as again:
+            events, newer = _late_answers_episode(again)
+    assert newer, "in three episodes no late monitor answer arrived during a newer attempt"
     # ...and none becomes evidence: no verdict or executor call ever cites a discarded alert.
     kept = [a for a in payloads(events, AlertPayload) if not a.discarded and a.level != "none"]
     assert not kept

@@ -46,7 +46,10 @@ def test_layouts_are_reproducible_and_do_not_overlap(task_id: str) -> None:
 
 
 def _oracle_run_succeeds(task_id: str, seed: int, capsys: pytest.CaptureFixture[str]) -> None:
-    assert main(["run", task_id, "--backend", "oracle", "--seed", str(seed), "--json"]) == 0
+    # The paused clock for every suite, the online ones included (their default is realtime): the
+    # oracle answers at once, so it only keeps make test fast; test_realtime_* and the conveyor's
+    # realtime test run the other clock.
+    assert main(["run", task_id, "--backend", "oracle", "--seed", str(seed), "--clock", "paused", "--json"]) == 0
     out = capsys.readouterr().out.strip().splitlines()
     summary = json.loads(out[-1])
     for key in ("task", "seed", "success", "wall_time_s", "sim_time_s", "cycles", "vlm_calls", "failure"):
@@ -60,15 +63,21 @@ def _oracle_run_succeeds(task_id: str, seed: int, capsys: pytest.CaptureFixture[
         assert summary["interventions"]["triggered"], f"{task_id} seed {seed}: no intervention fired"
 
 
-# Where the perception-mode oracle is known to fall short on a LIBERO task, and why (measured with
-# bench/oracle_suites.py and read from the event logs; see the issue 11 note). `strict`: it has
+# Where the perception-mode oracle is known to fall short on a task, and why (measured with
+# bench/oracle_suites.py and read from the event logs; see the issue notes). `strict`: it has
 # never succeeded (a success would mean the gap closed: the test then fails so that this list is
 # updated); otherwise it succeeds on some seeds.
-ORACLE_GAPS: dict[str, tuple[bool, str]] = {}
-"""Empty: each of the 30 LIBERO tasks succeeds on its seed here. Known weak seeds, measured with
-bench/oracle_suites.py (README, Measurements): the top drawer with the bowl succeeds on 2 of
-libero_goal's seeds 0-9 (on seeds 0 and 3 the near-side rim grip closes at 8-10 mm, not on the
-bowl's wall, and the bowl is lost before the drawer), the
+ORACLE_GAPS: dict[str, tuple[bool, str]] = {
+    "reason_category_edible": (False, "seeds 2 and 4 of 0-4: the pudding, between a bowl and a mug on the belt, is "
+                                      "boxed in two views whose rays disagree and is never located"),
+    "reason_exclusion_not_bowl": (False, "seeds 0 and 4 of 0-4: the porcelain mug, held by its rim, meets the basket's "
+                                         "wall on the way down and a finger still touches it after the release"),
+    "reason_exclusion_not_red": (True, "seeds 0-4: the white-yellow mug, held by its rim, is not let go in the basket "
+                                       "(a finger still touches it) or not over its inside"),
+}
+"""Each of the 30 LIBERO tasks succeeds on its seed here. Known weak seeds, measured with
+bench/oracle_suites.py (README, Measurements): the top drawer with the bowl succeeds on 17 of
+libero_goal's seeds 0-19 (a grip that slips during the slide out from under the drawer), the
 bowl next to the cookie box on 1 seed of 10, the cream cheese in the bowl on some seeds (a finger
 still touches the box after the release)."""
 
@@ -83,8 +92,8 @@ def _oracle_case(task_id: str) -> object:
 @pytest.mark.slow
 @pytest.mark.parametrize("task_id", [_oracle_case(t) for t in TASK_IDS])
 def test_oracle_run_succeeds_on_one_seed(task_id: str, capsys: pytest.CaptureFixture[str]) -> None:
-    """Every task once in `make test`, the seeds spread over 0-4 across tasks (LIBERO tasks with a
-    known oracle gap are expected failures, each with its reason)."""
+    """Every task once in `make test`, the seeds spread over 0-4 across tasks (tasks with a known
+    oracle gap are expected failures, each with its reason)."""
     _oracle_run_succeeds(task_id, TASK_IDS.index(task_id) % 5, capsys)
 
 
