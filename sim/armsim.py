@@ -6,6 +6,7 @@ thread runs through `SimRobot.run_on_sim_thread`).
 
 from __future__ import annotations
 
+import time
 from collections.abc import Callable
 
 import mujoco
@@ -19,6 +20,7 @@ from sim.cameras import CameraRig
 from sim.errors import SimError
 from sim.gripper import FINGER_JOINTS, FINGER_TRAVEL_M, GRIP_ACTUATORS, PAD_NAMES
 from sim.ik import DiffIK
+from sim.profile import StepProfile
 from sim.scene import Scene, subtree_bodies
 from sim.xarm6 import HOME_JOINTS_DEG, JOINT_NAMES
 
@@ -40,6 +42,7 @@ class ArmSim:
         self.data = mujoco.MjData(self.model)
         m = self.model
         self.substeps = max(1, round(CONTROL_DT / m.opt.timestep))
+        self.profile = StepProfile()  # the stepping thread's wall time per kind (sim.profile)
         self.arm_qpos = np.array([m.jnt_qposadr[m.joint(n).id] for n in JOINT_NAMES])
         self.arm_dof = np.array([m.jnt_dofadr[m.joint(n).id] for n in JOINT_NAMES])
         self.arm_act = np.array([m.actuator(f"act{i + 1}").id for i in range(6)])
@@ -105,12 +108,14 @@ class ArmSim:
     def physics_step(self) -> bool:
         """Advance one control period (25 physics steps). True if the robot touched the table.
         The gripper gauge takes its width reading at the end of the period."""
+        t0 = time.perf_counter()
         touched = False
         for _ in range(self.substeps):
             mujoco.mj_step(self.model, self.data)
             if not touched and self.data.ncon:
                 touched = self.robot_env_contact()
         self.gripper.update(self.gap_m() * 1000.0)
+        self.profile.add("physics", time.perf_counter() - t0)
         return touched
 
     def robot_env_contact(self) -> bool:

@@ -144,12 +144,14 @@ class TaskEnv:
         for hook in hooks:
             self.robot.add_control_hook(hook)
         self.robot.reset_clock_stats()
+        profile0 = self.robot.profile()
         try:
             result = episode.run()
         finally:
             for hook in hooks:
                 self.robot.remove_control_hook(hook)
         clock = self.robot.clock_stats()  # realtime: how far the simulation fell behind wall time
+        profile = self.robot.profile().since(profile0)
         if result.failure != "emergency_stop":
             # let the scene come to rest before judging (the paper's settling steps)
             self.robot.execute(WaitStep(self.task.settle_steps * CONTROL_DT), CancelToken())
@@ -169,6 +171,7 @@ class TaskEnv:
             "sim_time_s": round(self.robot.sim_time(), 3),
             "clock_lag_s": None if clock is None else round(clock.lag_s, 3),
             "max_backlog_s": None if clock is None else round(clock.max_backlog_s, 3),
+            "sim_profile": profile,
             "cycles": result.cycles,
             "vlm_calls": result.vlm_calls,
             "replans": result.replans,

@@ -8,6 +8,7 @@ its failure is recorded and returned, for SimRobot to end the running step as a 
 from __future__ import annotations
 
 import threading
+import time
 from collections.abc import Callable
 
 from sim.armsim import ArmSim, ControlHookError
@@ -39,7 +40,14 @@ class ControlHooks:
 
     def run(self, sim: ArmSim) -> ControlHookError | None:
         """Run every hook on `sim`; the first that raises is removed and its failure returned
-        (the hooks after it do not run this period)."""
+        (the hooks after it do not run this period). Their wall time goes to `sim.profile`."""
+        t0 = time.perf_counter()
+        try:
+            return self._run(sim)
+        finally:
+            sim.profile.add("hooks", time.perf_counter() - t0)
+
+    def _run(self, sim: ArmSim) -> ControlHookError | None:
         for hook in self._hooks:
             try:
                 hook(sim)

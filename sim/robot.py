@@ -38,6 +38,7 @@ from sim.clock import ClockStats, RealtimeClock
 from sim.errors import SimClosed, UnknownObject
 from sim.hooks import ControlHook, ControlHooks
 from sim.motion import MotionExecutor, SpeedLimits
+from sim.profile import ProfileSnapshot
 from sim.publisher import FramePublisher
 from sim.scene import Placement, Scene, build_scene
 from sim.world import WorldSnapshot, build_snapshot, set_object_pose
@@ -202,6 +203,7 @@ class SimRobot:
         """Render every camera and publish the observation; `mark` resets the moved/rotated
         baseline of RobotState (observe() does; background publishing does not)."""
         t_sim, t_wall = float(sim.data.time), time.time()
+        t0 = time.perf_counter()
         frames: dict[str, CameraFrame] = {}
         cams = []
         for cam in self.camera_names:
@@ -217,6 +219,7 @@ class SimRobot:
         with self._lock:
             self._obs, self._cams = obs, cams
             self.publisher.rendered(t_sim, background)
+        sim.profile.add("render", time.perf_counter() - t0)
         return obs
 
     # ---- public API --------------------------------------------------------------------------
@@ -283,6 +286,11 @@ class SimRobot:
     def sim_time(self) -> float:
         with self._lock:
             return self._t_sim
+
+    def profile(self) -> ProfileSnapshot:
+        """The stepping thread's wall seconds so far in physics, control hooks and renders
+        (`sim.profile`); any thread."""
+        return self._sim.profile.snapshot()
 
     def clock_stats(self) -> ClockStats | None:
         """Realtime clock: how far sim time is behind wall time now, and the largest backlog since

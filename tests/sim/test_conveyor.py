@@ -132,3 +132,7 @@ def test_online_tasks_run_on_the_realtime_clock_by_default_and_the_belt_keeps_mo
     summary = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
     assert summary["failure"] == "wall_clock_budget" and summary["clock_lag_s"] is not None, summary
     assert summary["sim_time_s"] >= 0.8 * summary["wall_time_s"]  # physics ran while the oracle "thought"
+    prof = summary["sim_profile"]  # where the stepping thread's time went (bench/realtime.py reads it)
+    assert prof["physics_n"] > 0 and prof["hooks_n"] == prof["physics_n"] and prof["render_n"] > 0, prof
+    assert prof["physics_n"] * 0.05 <= summary["sim_time_s"] + 1e-6
+    assert all(prof[f"{k}_s"] > 0.0 for k in ("physics", "hooks", "render")), prof
