@@ -72,8 +72,8 @@ ORACLE_GAPS: dict[str, tuple[bool, str]] = {
                                       "boxed in two views whose rays disagree and is never located"),
     "reason_exclusion_not_bowl": (False, "seeds 0 and 4 of 0-4: the porcelain mug, held by its rim, meets the basket's "
                                          "wall on the way down and a finger still touches it after the release"),
-    "reason_exclusion_not_red": (True, "seeds 0-4: the white-yellow mug, held by its rim, is not let go in the basket "
-                                       "(a finger still touches it) or not over its inside"),
+    "reason_exclusion_not_red": (False, "0/5 at 320x240, 1/5 at 640x480 on seeds 0-4: the white-yellow mug, held by "
+                                        "its rim, stalls on the basket's wall and is not let go, or not over its inside"),
 }
 """Each of the 30 LIBERO tasks succeeds on its seed here. Known weak seeds, measured with
 bench/oracle_suites.py (README, Measurements): the top drawer with the bowl succeeds on 17 of
