@@ -64,17 +64,20 @@ class DrawerFrame:
         d = np.asarray(p_xy, float) - np.asarray(self.origin_xy, float)
         return np.stack([c * d[..., 0] + s * d[..., 1], -s * d[..., 0] + c * d[..., 1]], axis=-1)
 
-    def clearance_mm(self, p_xy: np.ndarray) -> float:
-        """The least distance of world xy points to the drawer's footprint, negative inside it."""
+    def clearances_mm(self, p_xy: np.ndarray) -> np.ndarray:
+        """Each world xy point's distance to the drawer's footprint, negative inside it."""
         q = self.to_local(np.atleast_2d(p_xy))
-        best = math.inf
+        best = np.full(len(q), math.inf)
         for x_lo, x_hi, y_lo, y_hi in DRAWER_FOOTPRINT_MM:
             dx = np.maximum(x_lo - q[:, 0], q[:, 0] - x_hi)
             dy = np.maximum(y_lo - q[:, 1], q[:, 1] - y_hi)
             outside = np.hypot(np.maximum(dx, 0.0), np.maximum(dy, 0.0))
-            signed = np.where((dx <= 0) & (dy <= 0), np.maximum(dx, dy), outside)
-            best = min(best, float(signed.min()))
+            best = np.minimum(best, np.where((dx <= 0) & (dy <= 0), np.maximum(dx, dy), outside))
         return best
+
+    def clearance_mm(self, p_xy: np.ndarray) -> float:
+        """The least distance of world xy points to the drawer's footprint, negative inside it."""
+        return float(self.clearances_mm(p_xy).min())
 
 
 def _unit(angle_rad: float) -> np.ndarray:
@@ -118,14 +121,15 @@ def slide_out(centre_xy: np.ndarray, radius_mm: float, frame: DrawerFrame, max_m
     need = radius_mm + SLIDE_MARGIN_MM
     if frame.clearance_mm(c) >= need:
         return np.zeros(2)
+    dists = np.arange(2.0, max_mm + 1e-9, 2.0)
+    units = np.array([_unit(math.pi * k / SIDES) for k in range(2 * SIDES)])
+    ends = c + dists[None, :, None] * units[:, None, :]  # every direction x every distance, at once
+    clear = frame.clearances_mm(ends.reshape(-1, 2)).reshape(len(units), len(dists)) >= need
     best: np.ndarray | None = None
-    for k in range(2 * SIDES):
-        u = _unit(math.pi * k / SIDES)
-        for dist in np.arange(2.0, max_mm + 1e-9, 2.0):
-            if frame.clearance_mm(c + dist * u) >= need:
-                if best is None or dist < float(np.linalg.norm(best)):
-                    best = dist * u
-                break
+    for u, ok in zip(units, clear, strict=True):  # per direction its first clear distance; the shortest wins
+        first = np.flatnonzero(ok)
+        if first.size and (best is None or dists[first[0]] < float(np.linalg.norm(best))):
+            best = dists[first[0]] * u
     return best
 
 
