@@ -4,23 +4,18 @@ on the simulated arm in libero_goal's layout."""
 
 from __future__ import annotations
 
-import threading
-
 import mujoco
 import numpy as np
 import pytest
 
 import sim  # noqa: F401  (sets MUJOCO_GL)
-from harness.robot import CancelToken
 from sim import fixtures as fx
-from sim.armsim import ArmSim
 from sim.catalog import get_entry
 from sim.libero_table import build_libero_spec
-from sim.motion import MotionExecutor, SpeedLimits
 from sim.oracle import drawer_grip as dg
 from sim.oracle import fixture_policy as fp
 from sim.oracle import skills
-from sim.scene import Scene
+from tests.sim.test_fixture_skills import _arm, _run, _tool  # the arm on LIBERO's table, a recipe played out
 
 CABINET = ("wooden_cabinet", "cab", 417.0, -391.0, 149.0)  # libero_goal, seed 3
 BOWL_XY = (440.0, -122.0)  # the bowl in front of it, partly under the open top drawer
@@ -82,19 +77,8 @@ def test_the_grip_side_keeps_the_housing_clear_and_the_slide_takes_the_bowl_out_
     assert dg.lift_moves(deep, bowl.width_mm / 2, frame, deep, side) == [(0.0, 0.0, 100.0)]
 
 
-def _steps(arm: ArmSim, recipe: list[skills.Step]) -> list:
-    ex = MotionExecutor(arm, SpeedLimits(), threading.Event())
-    outs = []
-    for step in skills.robot_steps(recipe):
-        out = ex.execute(step, CancelToken())
-        assert out.status == "completed", (step, out)
-        outs.append(out)
-    return outs
-
-
 def test_the_bowl_beside_the_open_drawer_is_gripped_slid_out_lifted_and_carried_over_the_drawer() -> None:
-    model = build_libero_spec([CABINET, ("black_bowl", "bowl", *BOWL_XY, 0.0)]).compile()
-    arm = ArmSim(Scene(model=model, placements=(), items={}, table_geom=model.geom("table").id))
+    arm = _arm([CABINET, ("black_bowl", "bowl", *BOWL_XY, 0.0)])
     try:
         m, d = arm.model, arm.data
         d.qpos[m.jnt_qposadr[m.joint(fx.drawer_joint("cab", "top")).id]] = -fp.OPENED_MM / 1000.0
@@ -106,13 +90,11 @@ def test_the_bowl_beside_the_open_drawer_is_gripped_slid_out_lifted_and_carried_
         p0 = d.xpos[body] * 1000.0
         centre = np.array(BOWL_XY) + np.array([3.0, -3.0])  # an estimate 4 mm off its axis
         side, _ = dg.grip_side(centre, bowl.rim_radius_mm, frame)
-        p, r = arm.tcp()
-        tool = skills.ToolPose(tuple(float(v) for v in p * 1000.0), tuple(float(v) for v in r[:, 1]))  # type: ignore[arg-type]
-        recipe = skills.rim_grasp((*centre, 0.0), bowl.rim_radius_mm, p0[2] + bowl.height_mm, tool, wall_mm=bowl.wall_mm,
+        recipe = skills.rim_grasp((*centre, 0.0), bowl.rim_radius_mm, p0[2] + bowl.height_mm, _tool(arm), wall_mm=bowl.wall_mm,
                                   side_dir=(*side, 0.0), lift_mm=1.0)[:-1]  # everything up to the close
         lift = dg.lift_moves(centre, bowl.width_mm / 2, frame, centre + bowl.rim_radius_mm * side, side)
         assert len(lift) >= 3  # off the table, out from under the drawer, up
-        outs = _steps(arm, recipe + [skills.Move(move, skills.SLOW_MM_S) for move in lift])
+        outs = _run(arm, recipe + [skills.Move(move, skills.SLOW_MM_S) for move in lift])
         assert outs[-1].holding, outs[-1]
         rose = d.xpos[body][2] * 1000.0 - p0[2]
         print(f"grip side {np.round(side, 3)}, lift {lift}: the bowl rose {rose:.0f} mm")
@@ -120,7 +102,7 @@ def test_the_bowl_beside_the_open_drawer_is_gripped_slid_out_lifted_and_carried_
         inside = handle[:2] - 118.0 * fx.drawer_pull_direction(m, d, "cab", "top")[:2]
         tcp = arm.tcp()[0] * 1000.0
         to = inside + bowl.rim_radius_mm * side - tcp[:2]
-        outs = _steps(arm, [skills.Move((0.0, 0.0, 300.0 - tcp[2])), skills.Move((float(to[0]), float(to[1]), 0.0)),
+        outs = _run(arm, [skills.Move((0.0, 0.0, 300.0 - tcp[2])), skills.Move((float(to[0]), float(to[1]), 0.0)),
                             skills.Move((0.0, 0.0, -60.0), skills.SLOW_MM_S)])
         assert all(o.holding for o in outs), outs
         over = d.xpos[body] * 1000.0
