@@ -29,21 +29,13 @@ from __future__ import annotations
 import argparse
 import os
 import sys
-import tempfile
-import threading
 import time
 from pathlib import Path
 from typing import Any
 
-import httpx
-import uvicorn
-
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-from stream import CHROMIUM_ARGS, OBSERVER, _free_port  # noqa: E402  (bench/stream.py: the same browser set-up)
-
-from server.app import create_app  # noqa: E402
-from server.settings import Settings  # noqa: E402
+from stream import watched_service  # noqa: E402  (bench/stream.py: the service and a dashboard client)
 
 
 def main() -> None:
@@ -54,44 +46,21 @@ def main() -> None:
     parser.add_argument("--timeout", type=float, default=600.0, help="give up after this many seconds")
     args = parser.parse_args()
     os.environ.setdefault("MUJOCO_GL", "egl")
-    from playwright.sync_api import sync_playwright
-
-    port = _free_port()
-    settings = Settings(host="127.0.0.1", port=port, data_dir=Path(tempfile.mkdtemp()), dashboard=True,
-                        dashboard_port=0, operator_token="bench-token")
-    server = uvicorn.Server(uvicorn.Config(create_app(settings), host="127.0.0.1", port=port, log_level="warning"))
-    thread = threading.Thread(target=server.run, daemon=True)
-    thread.start()
-    while not server.started:
-        time.sleep(0.05)
-    base = f"http://127.0.0.1:{port}"
-    http = httpx.Client(base_url=base, headers={"Authorization": "Bearer bench-token"}, timeout=30)
     t0 = time.monotonic()
-    try:
-        with sync_playwright() as p:
-            browser = p.chromium.launch(executable_path="/usr/bin/chromium", args=CHROMIUM_ARGS)
-            page = browser.new_page(viewport={"width": 1280, "height": 800})
-            page.goto(f"{base}/dashboard/?token=bench-token")
-            page.wait_for_selector("[data-mm=status]", timeout=60_000)
-            page.evaluate(OBSERVER)
-            job = http.post("/jobs", json={"tasks": [args.task], "seeds": [args.seed], "clock": "realtime", "backend": {
-                "name": "oracle", "oracle_latency_ms": args.latency_ms}}).json()
-            episode_id = job["episode_ids"][0]
-            print(f"episode {episode_id}: {args.task} seed {args.seed}, realtime clock, oracle latency "
-                  f"{args.latency_ms:.0f} ms, one dashboard client", file=sys.stderr, flush=True)
-            episode: dict[str, Any] = {}
-            while time.monotonic() - t0 < args.timeout:
-                episode = http.get(f"/episodes/{episode_id}").json()
-                if episode["status"] not in ("queued", "running"):
-                    break
-                time.sleep(1.0)
-                print(f"  {time.monotonic() - t0:5.0f} s: {episode['status']}", file=sys.stderr, flush=True)
-            seen: list[dict[str, Any]] = page.evaluate("window.__mm")
-            browser.close()
-    finally:
-        http.close()
-        server.should_exit = True
-        thread.join(30)
+    with watched_service() as (http, page):
+        job = http.post("/jobs", json={"tasks": [args.task], "seeds": [args.seed], "clock": "realtime", "backend": {
+            "name": "oracle", "oracle_latency_ms": args.latency_ms}}).json()
+        episode_id = job["episode_ids"][0]
+        print(f"episode {episode_id}: {args.task} seed {args.seed}, realtime clock, oracle latency "
+              f"{args.latency_ms:.0f} ms, one dashboard client", file=sys.stderr, flush=True)
+        episode: dict[str, Any] = {}
+        while time.monotonic() - t0 < args.timeout:
+            episode = http.get(f"/episodes/{episode_id}").json()
+            if episode["status"] not in ("queued", "running"):
+                break
+            time.sleep(1.0)
+            print(f"  {time.monotonic() - t0:5.0f} s: {episode['status']}", file=sys.stderr, flush=True)
+        seen: list[dict[str, Any]] = page.evaluate("window.__mm")
     m = episode.get("metrics", {})
     if "sim_profile" not in m:
         raise SystemExit(f"the episode ended without a summary ({episode.get('status')}: {episode.get('failure_detail')})")

@@ -20,6 +20,8 @@ import statistics
 import tempfile
 import threading
 import time
+from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 
@@ -62,13 +64,11 @@ def _pct(xs: list[float], q: float) -> float:
     return xs[min(len(xs) - 1, int(q * (len(xs) - 1) + 0.5))]
 
 
-def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--seconds", type=float, default=20.0, help="how long to watch (the episode may end first)")
-    parser.add_argument("--latency-ms", type=float, default=100.0, help="the oracle's simulated model latency")
-    parser.add_argument("--clock", default="realtime", choices=("paused", "realtime"))
-    args = parser.parse_args()
-    os.environ.setdefault("MUJOCO_GL", "egl")
+@contextmanager
+def watched_service() -> Iterator[tuple[httpx.Client, Any]]:
+    """The service with its dashboard on loopback (SQLite in a temporary directory) and the
+    dashboard open in headless Chromium, recording the camera images as they land (`OBSERVER`):
+    yields an authorised HTTP client and the page; stops both afterwards."""
     from playwright.sync_api import sync_playwright
 
     port = _free_port()
@@ -88,22 +88,35 @@ def main() -> None:
             page.goto(f"{base}/dashboard/?token=bench-token")
             page.wait_for_selector("[data-mm=status]", timeout=60_000)
             page.evaluate(OBSERVER)
-            job = http.post("/jobs", json={"tasks": [TASK], "seeds": [0], "clock": args.clock, "backend": {
-                "name": "oracle", "oracle_latency_ms": args.latency_ms}}).json()
-            episode = job["episode_ids"][0]
-            deadline = time.monotonic() + args.seconds
-            while time.monotonic() < deadline:
-                if http.get(f"/episodes/{episode}").json()["status"] not in ("queued", "running"):
-                    break
-                time.sleep(0.25)
-            time.sleep(1.0)
-            seen: list[dict[str, Any]] = page.evaluate("window.__mm")
-            browser.close()
-        events = [parse_event(e) for e in http.get(f"/episodes/{episode}/events", params={"limit": 5000}).json()["events"]]
+            try:
+                yield http, page
+            finally:
+                browser.close()
     finally:
         http.close()
         server.should_exit = True
         thread.join(30)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--seconds", type=float, default=20.0, help="how long to watch (the episode may end first)")
+    parser.add_argument("--latency-ms", type=float, default=100.0, help="the oracle's simulated model latency")
+    parser.add_argument("--clock", default="realtime", choices=("paused", "realtime"))
+    args = parser.parse_args()
+    os.environ.setdefault("MUJOCO_GL", "egl")
+    with watched_service() as (http, page):
+        job = http.post("/jobs", json={"tasks": [TASK], "seeds": [0], "clock": args.clock, "backend": {
+            "name": "oracle", "oracle_latency_ms": args.latency_ms}}).json()
+        episode = job["episode_ids"][0]
+        deadline = time.monotonic() + args.seconds
+        while time.monotonic() < deadline:
+            if http.get(f"/episodes/{episode}").json()["status"] not in ("queued", "running"):
+                break
+            time.sleep(0.25)
+        time.sleep(1.0)
+        seen: list[dict[str, Any]] = page.evaluate("window.__mm")
+        events = [parse_event(e) for e in http.get(f"/episodes/{episode}/events", params={"limit": 5000}).json()["events"]]
     produced: dict[str, int] = {}
     for frame in payloads(events, FramePayload):
         produced[frame.camera] = produced.get(frame.camera, 0) + 1
