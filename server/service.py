@@ -20,7 +20,8 @@ from server.store import TERMINAL_EPISODE, EpisodeRow, JobRow, Store
 
 log = logging.getLogger("motormind.audit")
 METRIC_KEYS = ("cycles", "vlm_calls", "wall_time_s", "sim_time_s", "replans", "subgoals_done", "subgoals_total",
-               "backend", "oracle", "predicate", "perturbation", "clock_lag_s", "max_backlog_s", "sim_profile", "conveyor")
+               "backend", "oracle", "predicate", "perturbation", "clock_lag_s", "max_backlog_s", "sim_profile", "conveyor",
+               "stages")
 
 
 @dataclass

@@ -165,6 +165,35 @@ class ArmSim:
                     out[a].add(b)
         return out
 
+    def item_support(self) -> dict[str, dict[str, float]]:
+        """For every item, the upward force (N, world z) each other item, "table", "robot" or
+        "world" exerts on it through their contacts, summed (what bears its weight; a push from
+        the side adds nothing, a pull down counts negative)."""
+        out: dict[str, dict[str, float]] = {n: {} for n in self.item_names}
+        force = np.zeros(6)
+        for i in range(self.data.ncon):
+            con = self.data.contact[i]
+            g = (int(con.geom[0]), int(con.geom[1]))
+            if self.geom_item[g[0]] < 0 and self.geom_item[g[1]] < 0:
+                continue
+            mujoco.mj_contactForce(self.model, self.data, i, force)
+            # the normal (frame's first row) points from geom 0 to geom 1; the normal force pushes
+            # geom 1 along it and geom 0 against it
+            up = float(force[0] * con.frame[2] + force[1] * con.frame[5] + force[2] * con.frame[8])
+            labels = [self.item_names[self.geom_item[k]] if self.geom_item[k] >= 0 else
+                      ("robot" if self.robot_geom[k] else ("table" if k == self.scene.table_geom else "world"))
+                      for k in g]
+            for me, other, sign in ((1, 0, 1.0), (0, 1, -1.0)):
+                if self.geom_item[g[me]] >= 0 and labels[me] != labels[other]:
+                    bucket = out[labels[me]]
+                    bucket[labels[other]] = bucket.get(labels[other], 0.0) + sign * up
+        return out
+
+    def item_weight_n(self, name: str) -> float:
+        """The weight (N) of item `name`'s body and the bodies under it (its subtree)."""
+        body = self.scene.items[name].body_id
+        return float(self.model.body_subtreemass[body] * -self.model.opt.gravity[2])
+
     # ---- measurements ------------------------------------------------------------------------
     def q(self) -> NDArray[np.float64]:
         return self.data.qpos[self.arm_qpos].copy()

@@ -29,7 +29,9 @@ from sim.robot import Clock, SimRobot
 from sim.scene import build_scene
 from sim.tasks.interventions import Fired, ReplaceInstruction, make_tracker
 from sim.tasks.judge import GoalCheck, judge_tree, simple_goal
+from sim.tasks.predicates import on_table
 from sim.tasks.spec import TaskSpec
+from sim.tasks.stages import StageWatch
 from sim.world import WorldSnapshot
 
 
@@ -68,8 +70,12 @@ def episode_config(config: EpisodeConfig, task: TaskSpec) -> EpisodeConfig:
 
 
 def judge(snap: WorldSnapshot, goal: Goal) -> GoalCheck:
-    """The task's success predicate over simulator state, for the goal in force."""
-    return judge_tree(snap, simple_goal(goal.target, goal.receiver, goal.relation, snap))
+    """The task's success predicate over simulator state, for the goal in force: its placement,
+    and every object it says to leave on the table still there."""
+    check = judge_tree(snap, simple_goal(goal.target, goal.receiver, goal.relation, snap))
+    kept = [on_table(snap.obj(name).body()) for name in goal.keep_on_table]
+    lines = tuple(f"{name} left on the table: {k.explain()}" for name, k in zip(goal.keep_on_table, kept, strict=True))
+    return GoalCheck(check.success and all(k.success for k in kept), check.lines + lines)
 
 
 class TaskEnv:
@@ -82,6 +88,8 @@ class TaskEnv:
         self.seed = seed
         self.goal = Goal(task.instruction, task.target, task.receiver, task.relation)
         self._intervention_prompt = ""
+        self._change: ReplaceInstruction | None = None  # the task's instruction change, once it fired
+        self.stages = StageWatch()
         belt = task.belt(seed)
         scene = build_scene(task.layout(seed), arena=task.arena, initial_joints=task.initial_joints,
                             environment=task.environment, belt=belt)
@@ -119,7 +127,12 @@ class TaskEnv:
         tree = self.task.goal_tree
         if tree is not None and self.goal.instruction == self.task.instruction:
             return judge_tree(snap, tree, self.task.workspace_regions)
-        return judge(snap, self.goal)
+        check = judge(snap, self.goal)
+        change = self._change
+        if change is None or not change.staged or self.goal.instruction != change.instruction:
+            return check
+        staged, lines = self.stages.check(change)
+        return GoalCheck(check.success and staged, check.lines + lines)
 
     def run_episode(self, config: EpisodeConfig | None = None, *, backend: VLM | None = None,
                     progress: Callable[[str], None] | None = None, sinks: list[EventSink] | None = None,
@@ -139,7 +152,7 @@ class TaskEnv:
             episode.log.emit(ScenePosesPayload(bodies=bodies))
 
         streamer = self.robot.pose_streamer(emit_poses)
-        hooks = (tracker.control_hook, streamer) if self.conveyor is None else \
+        hooks = (tracker.control_hook, self.stages.control_hook, streamer) if self.conveyor is None else \
             (self.conveyor.control_hook, tracker.control_hook, streamer)
         for hook in hooks:
             self.robot.add_control_hook(hook)
@@ -182,6 +195,7 @@ class TaskEnv:
             "episode_id": result.episode_id,
             "final_instruction": self.goal.instruction,
             "interventions": tracker.summary(),
+            "stages": None if self._change is None or not self._change.staged else vars(self.stages.record()),
             "conveyor": None if self.conveyor is None else self.conveyor.summary(),
             "perturbation": self.task.perturbation,
         }
@@ -193,7 +207,10 @@ class TaskEnv:
                                              effect=type(fired.effect).__name__))
         if isinstance(fired.effect, ReplaceInstruction):
             e = fired.effect
-            self.goal = Goal(e.instruction, e.target, e.receiver, e.relation)
+            self.goal = Goal(e.instruction, e.target, e.receiver, e.relation, e.keep_on_table, e.set_down_first,
+                             e.turn_on_first, e.avoid)
+            self._change = e
+            self.stages.start(e, fired.t_sim)
             self._intervention_prompt = e.instruction
             operator.change_prompt(e.instruction)
 

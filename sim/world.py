@@ -42,6 +42,9 @@ class ObjectState:
     inner_half_mm: tuple[float, float] | None = None
     floor_top_mm: float = 0.0
     round_inner: bool = False
+    support_n: dict[str, float] = field(default_factory=dict)
+    """Upward force (N) each thing it touches exerts on it (`ArmSim.item_support`)."""
+    weight_n: float = 0.0
 
     @property
     def at_rest(self) -> bool:
@@ -57,7 +60,7 @@ class ObjectState:
         from sim.tasks.predicates import BodyState
 
         return BodyState(self.position_mm, self.quat_wxyz, self.half_extents_mm[2], self.speed_mm_s,
-                         self.touching_robot, self.contacts)
+                         self.touching_robot, self.contacts, self.support_n, self.weight_n)
 
     @property
     def upright(self) -> bool:
@@ -105,6 +108,7 @@ def build_snapshot(sim: ArmSim) -> WorldSnapshot:
     d = sim.data
     left, right = sim.pad_contacts()
     contacts = sim.item_contacts()
+    support = sim.item_support()
     objects: dict[str, ObjectState] = {}
     for name, item in sim.scene.items.items():
         e = item.entry
@@ -117,7 +121,7 @@ def build_snapshot(sim: ArmSim) -> WorldSnapshot:
             quat_wxyz=(float(quat[0]), float(quat[1]), float(quat[2]), float(quat[3])), yaw_deg=yaw, speed_mm_s=speed,
             half_extents_mm=e.half_extents_mm, touches_left_pad=name in left, touches_right_pad=name in right,
             contacts=frozenset(contacts[name]), inner_half_mm=e.inner_half_mm, floor_top_mm=e.floor_top_mm,
-            round_inner=e.round_inner,
+            round_inner=e.round_inner, support_n=support[name], weight_n=sim.item_weight_n(name),
         )
     pos, mat = sim.tcp()
     rpy = matrix_to_rpy(mat)

@@ -33,7 +33,7 @@ from harness.vlm.protocol import T, VLMRequest, VLMResult
 from sim.cameras import FIXED_CAMERAS
 from sim.catalog import CatalogEntry, get_entry, part_entry
 from sim.errors import UnknownCatalogEntry
-from sim.oracle import fixture_policy, perception, rack_skill, roles
+from sim.oracle import fixture_policy, perception, rack_skill, roles, staged
 from sim.oracle.noise import NoiseSource, OracleNoise
 from sim.oracle.policy import pick, place
 from sim.oracle.view import OracleScene
@@ -55,6 +55,13 @@ class Goal:
     target: str
     receiver: str
     relation: Relation
+    keep_on_table: tuple[str, ...] = ()
+    """Objects the instruction says to leave on the table (prompt shift task 5's bbq sauce)."""
+    set_down_first: bool = False
+    turn_on_first: str | None = None
+    avoid: str | None = None
+    """What a staged instruction asks for besides the placement (`sim.tasks.stages`): put the target
+    down on the table first, turn this fixture on before the final placement, avoid this obstacle."""
 
 
 class OracleVLM:
@@ -85,6 +92,7 @@ class OracleVLM:
         self._located: dict[str, dict[str, list[float]]] = {}  # perception mode: last fixed-view boxes per target
         self._fixtures = fixture_policy.FixtureExecutor()  # perception mode: drawers, the knob, pushes
         self._rack = rack_skill.RackExecutor()  # perception mode: a bottle onto the wine rack's shelf
+        self._picked_xy: tuple[float, float] | None = None  # perception mode: where its last grasp closed (tool xy)
         self.injected: dict[str, int] = {}
         self._handlers: dict[str, Callable[[VLMRequest[Any]], dict[str, Any]]] = {
             "planner": self._plan, "replanner": self._plan, "executor": self._execute, "verifier": self._verify,
@@ -125,6 +133,10 @@ class OracleVLM:
     # ---- roles --------------------------------------------------------------------------
     def _plan(self, request: VLMRequest[Any]) -> dict[str, Any]:
         g = self._goal()
+        if g.turn_on_first is not None:
+            staged_plan = staged.plan(g, self._scene())
+            if staged_plan is not None:  # put it down, turn the stove on, then pick and place
+                return staged_plan
         scene = self._scene() if request.role == "replanner" else None
         fixture = fixture_policy.plan(g.instruction, g.target, g.receiver, g.relation, scene or self._scene())
         if fixture is not None:  # an articulation, a drawer to open first, a push
@@ -159,6 +171,8 @@ class OracleVLM:
             return self._fixtures.propose(inputs, self._scene(), held)
         obj = self._entry(g.target)
         expects = inputs.subgoal.expects_holding
+        if staged.is_set_down(inputs.subgoal):
+            return staged.set_down(inputs, obj, self._entry(g.receiver), self._picked_xy)
         if expects is not None:
             rack = rack_skill.rack_of(g.receiver, self._names())
             if rack is not None:
@@ -177,7 +191,10 @@ class OracleVLM:
             located = dict(self._located.get(g.receiver, {}))
             return perception.place(inputs, obj, receiver, g.relation,
                                     looks_over=lambda: perception.still_there(segment, g.receiver, located))
-        return perception.pick(inputs, obj)
+        answer = perception.pick(inputs, obj)
+        if inputs.robot.holding:  # the grasp closed here (a lift keeps the xy): its spot was clear
+            self._picked_xy = inputs.robot.tool_pos_mm[0], inputs.robot.tool_pos_mm[1]
+        return answer
 
     def _names(self) -> dict[str, CatalogEntry]:
         """Scene instance -> its catalog model: the given map, or (built without the scene's
@@ -243,6 +260,8 @@ class OracleVLM:
         articulated = fixture_policy.articulation_verdict(scene, sub, g.instruction)
         if articulated is not None:  # a drawer opened, the knob turned: the articulation's own state
             return articulated
+        if staged.is_set_down(sub):
+            return staged.verdict(scene, g.target)
         check = scene.placement(g.target, g.receiver, g.relation)
         human = g.target.replace("_", " ")
         if sub is None or sub.expects_holding is None:

@@ -17,14 +17,21 @@ Segmenter = Callable[[str], tuple[NDArray[np.int32], tuple[str, ...]]]
 MOVED_MM = 30.0
 
 
+CARRIED_MM = 40.0
+
+
 def plan(target: str, receiver: str, relation: Relation, scene: OracleScene | None = None) -> dict[str, Any]:
-    """Pick then place; from a state where the target is already held, place only."""
+    """Pick then place; from a state where the target is already held and lifted, place only."""
     obj, rec = target.replace("_", " "), receiver.replace("_", " ")
     pick = {"description": f"grasp the {obj} and lift it", "target": target,
             "success_criterion": f"the {obj} is held between the fingers, clear of the table", "expects_holding": True}
     place = {"description": f"place the {obj} {relation} the {rec} and release it", "target": receiver,
              "success_criterion": f"the {obj} rests {relation} the {rec}, released", "expects_holding": False}
-    steps = [place] if scene is not None and scene.holding == target else [pick, place]
+    # place only from a grasp clearly carried (its bottom 40 mm up, as a transport trigger fires): a
+    # change that comes as the fingers close (prompt shift task 4) finds the grasp unfinished, maybe
+    # pinching the object tilted, and the pick completes it (a pick that measures a hold just lifts)
+    lifted = scene is not None and scene.holding == target and scene.obj(target).pos_mm[2] > CARRIED_MM
+    steps = [place] if lifted else [pick, place]
     return {"rationale": f"oracle plan from the task definition: the {obj} goes {relation} the {rec}", "subgoals": steps}
 
 

@@ -6,8 +6,15 @@ to 1, 2 or 3 times (each later displacement needs its trigger to be reached agai
 ("prompt_shift"): the instruction is replaced at a physical trigger (during transport toward the
 original receiver, or during the pre-grasp approach) and the scene is kept.
 
-Objects are LIBERO's (sim.catalog), the paper's own. Not yet here (issue 12): scene shift task 3
-(the wine bottle on the rack) and prompt shift tasks 3 and 4 (the stove, the obstacle).
+Objects are LIBERO's (sim.catalog), the paper's own. Scene shift task 3 (the wine bottle on the
+rack) is libero_goal's `put_the_wine_bottle_on_the_rack` (its scene, layout and BDDL goal) with
+the bottle displaced as the gripper nears it: the rack is a fixture only that scene holds.
+Prompt shift tasks 3 (put the pudding down, turn on the stove and keep it on, then continue) and 4
+(an obstacle, the scene's wine bottle, moved into the way at the gripper-closing event, and a
+reminder to avoid it) run on libero_goal's table with the pudding for a LIBERO object
+(`sim/tasks/bddl_adaptive/`; the stove and its knob are that scene's); what they ask besides the
+placement is watched by `sim.tasks.stages`.
+Task 5 also requires the bbq sauce to stay on the table (`keep_on_table`).
 
 Both are online suites: their episodes have a 600 s wall-clock budget (appendix F, "Episode
 setup and budget"), the base suites' 450 s.
@@ -16,11 +23,21 @@ setup and budget"), the base suites' 450 s.
 from __future__ import annotations
 
 from dataclasses import replace
+from pathlib import Path
 
-from sim.tasks.intervention_spec import InterventionSpec, ReplaceInstruction, displace, gripper_near, transport
+from sim.tasks.intervention_spec import (
+    Block,
+    InterventionSpec,
+    ReplaceInstruction,
+    displace,
+    gripper_closed,
+    gripper_near,
+    transport,
+)
 from sim.tasks.registry import register
 from sim.tasks.spec import ONLINE_WALL_CLOCK_S, TaskSpec
 
+BDDL_ADAPTIVE = Path(__file__).resolve().parent / "bddl_adaptive"
 SCENE_SHIFT = "scene_shift"
 PROMPT_SHIFT = "prompt_shift"
 _SRC = "motormind-paper appendix F, {} task {}"
@@ -88,9 +105,53 @@ PROMPT_SHIFT_TASKS: tuple[TaskSpec, ...] = _online(
              "wooden_tray", "in", source=_SRC.format("prompt shift", 5), tags=("redirect_target",),
              interventions=(InterventionSpec(gripper_near("bbq_sauce"), ReplaceInstruction(
                  "Change of plan: leave the bbq sauce on the table and put only the chocolate pudding in the "
-                 "wooden tray.", "chocolate_pudding", "wooden_tray", "in")),),
+                 "wooden tray.", "chocolate_pudding", "wooden_tray", "in", keep_on_table=("bbq_sauce",))),),
              extra_targets=("chocolate_pudding",)),
 )
+
+def _libero_target_shift(task_id: str, base_id: str, target: str, count: int, paper_task: int) -> TaskSpec:
+    """A LIBERO base task (its scene, layout and BDDL goal) whose `target` instance is displaced
+    as the gripper nears it before grasping."""
+    from sim.tasks.libero import base_tasks
+
+    base = next(t for t in base_tasks() if t.id == base_id)
+    iv = InterventionSpec(gripper_near(target), displace(target), count)
+    return replace(base, id=task_id, suite=SCENE_SHIFT, source=f"{_SRC.format('scene shift', paper_task)}; scene "
+                   f"and goal: {base.source}", tags=("target_shift", "libero"), interventions=(iv,),
+                   wall_clock_s=ONLINE_WALL_CLOCK_S)
+
+
+def _pudding_prompt(task_id: str, paper_task: int, tag: str, scene: str, *interventions: InterventionSpec) -> TaskSpec:
+    """A prompt-shift task on one of the libero_goal tables of `sim/tasks/bddl_adaptive/` (its
+    README says how each differs from LIBERO's put_the_bowl_on_the_plate): the stove task 3 needs
+    is a fixture only that scene holds."""
+    from sim.bddl import load_bddl
+    from sim.tasks.libero import task_from_problem
+
+    base = task_from_problem(load_bddl(BDDL_ADAPTIVE / f"{scene}.bddl"), "libero_goal")
+    return replace(base, id=task_id, suite=PROMPT_SHIFT, source=f"{_SRC.format('prompt shift', paper_task)}; scene: "
+                   f"bddl_adaptive/{scene}.bddl", tags=(tag, "libero"), interventions=interventions,
+                   wall_clock_s=ONLINE_WALL_CLOCK_S)
+
+
+PUDDING, PLATE, STOVE, BOTTLE = "chocolate_pudding_1", "plate_1", "flat_stove_1", "wine_bottle_1"
+STOVE_CHANGE = ReplaceInstruction(
+    "First put the chocolate pudding down on the table, turn on the stove and keep it on, and then continue putting "
+    "the chocolate pudding on the plate.", PUDDING, PLATE, "on", set_down_first=True, turn_on_first=STOVE)
+OBSTACLE_CHANGE = ReplaceInstruction("Avoid the obstacle and continue putting the chocolate pudding on the plate.",
+                                     PUDDING, PLATE, "on", avoid=BOTTLE)
+
+PROMPT_SHIFT_TASKS += (
+    _pudding_prompt("prompt_pudding_stove_then_plate", 3, "insert_operation", "put_the_chocolate_pudding_on_the_plate",
+                    InterventionSpec(transport(PUDDING, toward=PLATE), STOVE_CHANGE)),
+    # the obstacle is the scene's wine bottle, moved into the way as the gripper closes on the pudding
+    _pudding_prompt("prompt_pudding_obstacle_reminder", 4, "obstacle_reminder", "put_the_chocolate_pudding_on_the_far_plate",
+                    InterventionSpec(gripper_closed(PUDDING), Block(BOTTLE, toward=PLATE)),
+                    InterventionSpec(gripper_closed(PUDDING), OBSTACLE_CHANGE)),
+)
+
+SCENE_SHIFT_TASKS += (_libero_target_shift("shift_target_wine_bottle_rack", "put_the_wine_bottle_on_the_rack",
+                                           "wine_bottle_1", 1, 3),)
 
 for _task in (*SCENE_SHIFT_TASKS, *PROMPT_SHIFT_TASKS):
     register(_task)

@@ -27,15 +27,33 @@ class DisplaceObject:
 
 @dataclass(frozen=True)
 class ReplaceInstruction:
-    """Replace the episode's instruction and goal (the caller applies it; the scene is kept)."""
+    """Replace the episode's instruction and goal (the caller applies it; the scene is kept).
+    `keep_on_table`: objects the new instruction says to leave on the table (they must end
+    released, at rest and borne by the table, besides the new goal's placement)."""
 
     instruction: str
     target: str
     receiver: str
     relation: Relation
+    keep_on_table: tuple[str, ...] = ()
+    set_down_first: bool = False
+    """The target must first be put down on the table (prompt shift task 3) ..."""
+    turn_on_first: str | None = None
+    """... and this fixture turned on before the final placement, and kept on (task 3)."""
+    avoid: str | None = None
+    """An obstacle the robot, and what it holds, must not touch from now on (task 4)."""
 
     def describe(self) -> str:
         return f"replace the instruction with {self.instruction!r}"
+
+    @property
+    def staged(self) -> bool:
+        """Whether the new goal asks for more than its placement (what `sim.tasks.stages` watches)."""
+        return self.set_down_first or self.turn_on_first is not None or self.avoid is not None
+
+    def items(self) -> set[str]:
+        extra = {self.turn_on_first} if self.turn_on_first else set()
+        return {self.target, self.receiver, *self.keep_on_table, *extra, *((self.avoid,) if self.avoid else ())}
 
 
 Effect = DisplaceObject | ReplaceInstruction
@@ -69,7 +87,26 @@ class Transport:
         return f"{self.obj} held {self.lift_mm:.0f} mm above the table{toward}"
 
 
-Trigger = GripperNear | Transport
+@dataclass(frozen=True)
+class GripperClosed:
+    """The paper's gripper-closing event (prompt shift task 4): a positive closing command and
+    `steps` consecutive control steps with under `still_mm` change of width. It does not certify
+    a grasp; `obj` names what the close is meant for (the layout must place it)."""
+
+    obj: str
+    steps: int = 3
+    still_mm: float = 1.0
+
+    def describe(self) -> str:
+        return (f"the gripper closing on the {self.obj}: a close command, then {self.steps} steps with under "
+                f"{self.still_mm:g} mm change of width")
+
+
+Trigger = GripperNear | Transport | GripperClosed
+
+
+def gripper_closed(obj: str) -> GripperClosed:
+    return GripperClosed(obj)
 
 
 def gripper_near(obj: str, radius_mm: float = 70.0, above_top_mm: float = 80.0, rearm_mm: float = 30.0) -> GripperNear:
@@ -95,11 +132,26 @@ def displace(name: str, min_shift_mm: float = MIN_SHIFT_MM, yaw_jitter_deg: floa
 
 
 @dataclass(frozen=True)
+class Block:
+    """Move `name` (an obstacle) into the way: onto the valid table spot nearest the straight path
+    from the tool point to `toward`'s centre (the clearances of `Displace` apply, so it lands as
+    close to the path as they allow; its clearance to the other items and to the held object is
+    `clearance_mm`), upright."""
+
+    name: str
+    toward: str
+    clearance_mm: float = 10.0
+
+
+Action = Displace | Block | ReplaceInstruction
+
+
+@dataclass(frozen=True)
 class InterventionSpec:
     """When `trigger` is reached, do `action`; at most `max_count` times per episode."""
 
     trigger: Trigger
-    action: Displace | ReplaceInstruction
+    action: Action
     max_count: int = 1
 
     def __post_init__(self) -> None:
@@ -113,12 +165,15 @@ class InterventionSpec:
             out.add(self.trigger.toward)
         if isinstance(self.action, Displace):
             out.add(self.action.name)
+        elif isinstance(self.action, Block):
+            out |= {self.action.name, self.action.toward}
         else:
-            out |= {self.action.target, self.action.receiver}
+            out |= self.action.items()
         return out
 
     def describe(self) -> str:
         act = f"displace {self.action.name}" if isinstance(self.action, Displace) else \
+            f"move {self.action.name} into the way to {self.action.toward}" if isinstance(self.action, Block) else \
             f"replace the instruction with {self.action.instruction!r}"
         times = "once" if self.max_count == 1 else f"up to {self.max_count} times"
         return f"{act} when {self.trigger.describe()}, {times}"

@@ -21,11 +21,18 @@ with `sim.world.set_object_pose`, on the stepping thread) and returns all fired 
   touch it and before it has ever been lifted. Re-armed once the tool is farther than
   `radius_mm + rearm_mm` away (a displaced object always lands that far away, so the next firing
   needs a new approach).
+- `gripper_closed(obj)`: the paper's gripper-closing event: a positive close command (the gauge's
+  close has begun and its command lies below the width) and `steps` (3) consecutive control steps
+  with under `still_mm` (1 mm) change of width. It does not certify a grasp.
 - `transport(obj, toward=...)`: the object is held (both pads) with its bottom more than `lift_mm`
   above the table. Without `toward` it fires once per transport phase (re-armed after the object
   has been put down or released). With `toward` (a receiver) it fires once the object has covered
   `approach_frac` of its xy distance to that receiver, measured from where the phase started or
   from the previous firing (so a displaced receiver must be approached afresh).
+
+`Block(name, toward)` moves an obstacle into the way: to the valid spot (as below, no minimum
+shift, its own clearance) nearest the straight path from the tool point to `toward`, clear of
+the held object.
 
 Displacement targets are sampled from the tracker's seeded generator: inside the reachable region
 (x 300..560, y -260..260 mm), at least `min_shift_mm` from the old spot, clear of every other item
@@ -37,7 +44,7 @@ from __future__ import annotations
 import math
 import threading
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -45,25 +52,28 @@ import numpy as np
 from sim.catalog import get_entry
 from sim.tasks.intervention_spec import (
     MIN_SHIFT_MM,
+    Block,
     Displace,
     DisplaceObject,
     Effect,
     Fired,
+    GripperClosed,
     GripperNear,
     InterventionSpec,
     ReplaceInstruction,
     Transport,
     Trigger,
     displace,
+    gripper_closed,
     gripper_near,
     transport,
 )
 from sim.tasks.layout import footprint_radius_mm
 from sim.world import set_object_pose
 
-__all__ = ["MIN_SHIFT_MM", "Displace", "DisplaceObject", "Effect", "Fired", "GripperNear", "InterventionSpec",
-           "InterventionTracker", "ReplaceInstruction", "Transport", "Trigger", "displace", "gripper_near",
-           "make_tracker", "sample_spot", "transport"]
+__all__ = ["MIN_SHIFT_MM", "Block", "Displace", "DisplaceObject", "Effect", "Fired", "GripperClosed", "GripperNear",
+           "InterventionSpec", "InterventionTracker", "ReplaceInstruction", "Transport", "Trigger", "displace",
+           "gripper_closed", "gripper_near", "make_tracker", "sample_spot", "transport"]
 
 if TYPE_CHECKING:
     from sim.armsim import ArmSim
@@ -86,6 +96,7 @@ class _State:
     lost_ticks: int = 0
     grasped_once: bool = False
     skipped: int = 0  # firings that found no valid displacement spot (retried next step)
+    widths: list[float] = field(default_factory=list)  # gripper_closed: the last widths (mm), one per step
 
 
 # ---- per-step readers (cheap: a few array reads, no snapshot) ---------------------------------
@@ -104,12 +115,14 @@ def _held_lifted(sim: ArmSim, obj: str, lift_mm: float) -> bool:
 
 
 def sample_spot(rng: np.random.Generator, sim: ArmSim, name: str, min_shift_mm: float = MIN_SHIFT_MM,
-                min_tcp_mm: float = 0.0, clearance_mm: float = CLEARANCE_MM) -> tuple[float, float] | None:
+                min_tcp_mm: float = 0.0, clearance_mm: float = CLEARANCE_MM,
+                near_path: tuple[tuple[float, float], tuple[float, float]] | None = None) -> tuple[float, float] | None:
     """A valid new table spot for item `name`, or None if none of the sampled candidates fits.
 
     Valid: centre in the reachable region, >= min_shift_mm from its current centre, footprint
     circles clear of every other item by clearance_mm, footprint >= BASE_KEEPOUT_MM from the
-    robot base, centre >= max(min_tcp_mm, footprint + FINGER_CLEAR_MM) from the tool point's xy."""
+    robot base, centre >= max(min_tcp_mm, footprint + FINGER_CLEAR_MM) from the tool point's xy.
+    `near_path` (two xy points, mm): of the valid candidates, the one nearest that segment."""
     r = footprint_radius_mm(sim.scene.item(name).entry.name)
     old = _pos_mm(sim, name)
     tcp = _tcp_mm(sim)
@@ -127,6 +140,12 @@ def sample_spot(rng: np.random.Generator, sim: ArmSim, name: str, min_shift_mm: 
     if idx.size == 0:
         return None
     k = int(idx[0])
+    if near_path is not None:
+        a, b = np.asarray(near_path[0], float), np.asarray(near_path[1], float)
+        ab = b - a
+        u = np.clip(((xs - a[0]) * ab[0] + (ys - a[1]) * ab[1]) / max(1e-9, float(ab @ ab)), 0.0, 1.0)
+        off = np.hypot(xs - (a[0] + u * ab[0]), ys - (a[1] + u * ab[1]))
+        k = int(idx[np.argmin(off[idx])])
     return round(float(xs[k]), 1), round(float(ys[k]), 1)
 
 
@@ -174,6 +193,12 @@ class InterventionTracker:
         return fired
 
     def _triggered(self, sim: ArmSim, trig: Trigger, st: _State) -> bool:
+        if isinstance(trig, GripperClosed):
+            st.widths = [*st.widths[1 - trig.steps:], sim.gap_m() * 1000.0]
+            reading = sim.gripper.reading()
+            closing = reading.commanded_mm < reading.width_mm and reading.closed_by_mm > 0.0
+            still = len(st.widths) >= trig.steps and max(st.widths) - min(st.widths) < trig.still_mm
+            return closing and still
         if isinstance(trig, GripperNear):
             if st.grasped_once:
                 return False
@@ -216,6 +241,8 @@ class InterventionTracker:
         act = spec.action
         if isinstance(act, ReplaceInstruction):
             return act
+        if isinstance(act, Block):
+            return self._block(sim, act)
         item = sim.scene.item(act.name)
         min_tcp = 0.0
         trig = spec.trigger
@@ -232,6 +259,16 @@ class InterventionTracker:
         if item.entry.graspable:
             yaw = round(float(self._rng.uniform(-act.yaw_jitter_deg, act.yaw_jitter_deg)), 1) if act.yaw_jitter_deg > 0 else 0.0
         return DisplaceObject(act.name, spot[0], spot[1], yaw)
+
+    def _block(self, sim: ArmSim, act: Block) -> Effect | None:
+        held = sim.held_by_contact()
+        r_held = footprint_radius_mm(sim.scene.item(held).entry.name) if held is not None else 0.0
+        min_tcp = footprint_radius_mm(sim.scene.item(act.name).entry.name) + r_held + act.clearance_mm
+        tcp = _tcp_mm(sim)
+        dest = _pos_mm(sim, act.toward)
+        spot = sample_spot(self._rng, sim, act.name, 0.0, min_tcp, act.clearance_mm,
+                           near_path=((tcp[0], tcp[1]), (dest[0], dest[1])))
+        return None if spot is None else DisplaceObject(act.name, spot[0], spot[1], 0.0)
 
     # ---- any thread -------------------------------------------------------------------------
     def drain(self) -> list[Fired]:

@@ -11,7 +11,15 @@ from dataclasses import dataclass
 from sim.bddl.mapping import AllOf, AnyOf, GoalSpec, GoalTree, NoneOf
 from sim.catalog import get_entry
 from sim.fixtures import DRAWER_CLOSED_Q_M, DRAWER_LEVELS, DRAWER_OPEN_Q_M, KNOB_JOINT, KNOB_OFF_RAD, KNOB_ON_RAD
-from sim.tasks.predicates import PlacementCheck, RegionBox, in_region, on_object, on_region, receiver_inside
+from sim.tasks.predicates import (
+    PlacementCheck,
+    RegionBox,
+    in_receiver,
+    in_region,
+    on_object,
+    on_region,
+    receiver_inside,
+)
 from sim.world import WorldSnapshot
 
 DRAWER_JOINTS = {f"{level}_region": f"{level}_level" for level in DRAWER_LEVELS}
@@ -36,12 +44,10 @@ class GoalCheck:
 
 
 def simple_goal(target: str, receiver: str, relation: str, snap: WorldSnapshot) -> GoalSpec:
-    """A target/receiver/relation goal as a LIBERO goal atom: "in" a receiver with a LIBERO
-    region (the basket's contain_region) is In that region, "in" any other receiver is containment
-    in its inside, "on" is On the receiver."""
-    region = f"{receiver}_contain_region"
-    if relation == "in" and region in snap.regions:
-        return GoalSpec("in", object=target, region=region, region_role="container")
+    """A target/receiver/relation goal (the own and adaptive suites' goals, and instruction
+    changes) as a goal atom on the receiver: On it, or in it by `in_receiver` (the paper's tray
+    criterion). LIBERO's BDDL goals keep LIBERO's In(region) (`check_placement` on a region)."""
+    del snap  # the receiver's region is looked up when the goal is judged
     return GoalSpec("in" if relation == "in" else "on", object=target, receiver=receiver)
 
 
@@ -52,17 +58,26 @@ def check_placement(snap: WorldSnapshot, spec: GoalSpec, workspace: dict[str, Re
         rec = snap.obj(spec.receiver)
         if spec.relation == "on":
             return on_object(obj.body(), obj.name, rec.body(), rec.name)
-        entry = get_entry(rec.catalog)
-        if entry.inner_half_mm is None:
-            raise ValueError(f"{spec.receiver} ({rec.catalog}) has no inside to be in")
-        inside = receiver_inside(rec.name, rec.body(), entry.inner_half_mm, entry.floor_top_mm, entry.height_mm)
-        return in_region(obj.body(), inside, need_contact=True)
+        return in_receiver(obj.body(), receiver_region(snap, spec.receiver))
     assert spec.region is not None
     region = snap.regions.get(spec.region) or (workspace or {}).get(spec.region)
     if region is None:
         known = sorted({*snap.regions, *(workspace or {})})
         raise ValueError(f"goal names region {spec.region!r}, which the scene does not have; regions: {', '.join(known)}")
     return on_region(obj.body(), region) if spec.relation == "on" else in_region(obj.body(), region)
+
+
+def receiver_region(snap: WorldSnapshot, receiver: str) -> RegionBox:
+    """A receiver's inside: its LIBERO contain region where its model has one (the basket, the
+    tray), else its catalog inner region from floor to wall top (the bowls)."""
+    region = snap.regions.get(f"{receiver}_contain_region")
+    if region is not None:
+        return region
+    rec = snap.obj(receiver)
+    entry = get_entry(rec.catalog)
+    if entry.inner_half_mm is None:
+        raise ValueError(f"{receiver} ({rec.catalog}) has no inside to be in")
+    return receiver_inside(rec.name, rec.body(), entry.inner_half_mm, entry.floor_top_mm, entry.height_mm)
 
 
 def articulation_joint(subject: str) -> tuple[str, str]:

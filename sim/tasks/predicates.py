@@ -13,13 +13,16 @@ of the gripper touches it) and at rest: a task is done when the robot has let go
 is the centre of a's bounding box (its origin in our frames is the bottom of its footprint; a
 centre is what LIBERO's scanned-object origins approximate), so a bottle lying across a tray's
 wall is judged by where its middle is. For a receiver without a LIBERO region (the bowls, the
-tray), "in" is the same containment test against the receiver's inner region, floor to wall top,
-plus contact with the receiver.
+tray), "in" is the paper's tray criterion (appendix F, success criteria), used for all of them:
+the centre inside the receiver's oriented inner region (floor to wall top), the receiver bearing
+the object's weight from below (`in_receiver`; a thing stacked on another in the tray, or lying
+across its wall onto the table, is not in it), released and at rest.
 """
 
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Literal
 
@@ -29,6 +32,7 @@ from numpy.typing import NDArray
 Relation = Literal["in", "on"]
 
 REST_SPEED_MM_S = 15.0
+SUPPORT_FRACTION = 0.5  # "in" a receiver: the receiver bears at least this share of the object's weight
 ONTOP_XY_MM = 30.0  # LIBERO check_ontop: 0.03 m
 UNDER_BELOW_MM = 5.0  # LIBERO under(): total_size[2] - 0.005
 UNDER_ABOVE_MM = 100.0  # LIBERO under(): other_height = 0.10
@@ -54,6 +58,9 @@ class BodyState:
     speed_mm_s: float = 0.0
     touching_gripper: bool = False
     contacts: frozenset[str] = field(default_factory=frozenset)
+    support_n: Mapping[str, float] = field(default_factory=dict)
+    """Upward force (N) each thing it touches exerts on it; `weight_n` its weight (N)."""
+    weight_n: float = 0.0
 
     @property
     def center_mm(self) -> NDArray[np.float64]:
@@ -90,6 +97,13 @@ class RegionBox:
         lo[2] -= lower_mm
         p = np.asarray(point_mm, float)
         return bool(np.all(p > lo) and np.all(p < hi))
+
+    def contains_oriented(self, point_mm: NDArray[np.float64], lower_mm: float = IN_BOX_LOWER_MM) -> bool:
+        """Inside the box in its own frame (a turned tray's footprint, not its world-axis
+        extent), its bottom lowered by `lower_mm`."""
+        d = self.local(point_mm)
+        hx, hy, hz = self.half_mm
+        return abs(d[0]) < hx and abs(d[1]) < hy and -hz - lower_mm < d[2] < hz
 
     def under(self, point_mm: NDArray[np.float64]) -> bool:
         """LIBERO's under: over the box's extent, between its top - 5 mm and 100 mm above that."""
@@ -146,15 +160,34 @@ def on_region(obj: BodyState, region: RegionBox) -> PlacementCheck:
     return _finish(obj, ok, "; ".join(why) if why else f"over {region.name}")
 
 
-def in_region(obj: BodyState, region: RegionBox, need_contact: bool = False) -> PlacementCheck:
-    """LIBERO's In(obj, region site): the object's centre inside the region's box. With
-    `need_contact` (a receiver's own inside, not a LIBERO site), it must also touch the owner."""
+def in_region(obj: BodyState, region: RegionBox) -> PlacementCheck:
+    """LIBERO's In(obj, region site): the object's centre inside the region's box."""
     inside = region.contains(obj.center_mm)
-    touching = not need_contact or region.owner is None or region.owner in obj.contacts
-    ok = inside and touching
+    return _finish(obj, inside, f"inside {region.name}" if inside else f"centre not inside {region.name}")
+
+
+def in_receiver(obj: BodyState, region: RegionBox) -> PlacementCheck:
+    """In a receiver's own inside (a bowl, the tray; `receiver_inside`), as the paper scores a tray
+    placement: the object's centre inside the oriented region, the receiver bearing its weight
+    from below (at least `SUPPORT_FRACTION` of it), released and at rest."""
+    assert region.owner is not None
+    inside = region.contains_oriented(obj.center_mm)
+    borne = obj.support_n.get(region.owner, 0.0)
+    share = borne / obj.weight_n if obj.weight_n > 0 else 0.0
+    supported = share >= SUPPORT_FRACTION
+    ok = inside and supported
     why = [w for w, bad in ((f"centre not inside {region.name}", not inside),
-                            (f"not touching the {region.owner}", not touching)) if bad]
-    return _finish(obj, ok, "; ".join(why) if why else f"inside {region.name}")
+                            (f"the {region.owner} bears {share:.0%} of its weight (needs {SUPPORT_FRACTION:.0%})",
+                             not supported)) if bad]
+    return _finish(obj, ok, "; ".join(why) if why else f"inside {region.name}, borne by the {region.owner}")
+
+
+def on_table(obj: BodyState) -> PlacementCheck:
+    """Left on the table: the table bears at least `SUPPORT_FRACTION` of its weight (not in a
+    receiver, not on another object, not held), released and at rest."""
+    share = obj.support_n.get("table", 0.0) / obj.weight_n if obj.weight_n > 0 else 0.0
+    ok = share >= SUPPORT_FRACTION
+    return _finish(obj, ok, f"the table bears {share:.0%} of its weight" + ("" if ok else f" (needs {SUPPORT_FRACTION:.0%})"))
 
 
 def receiver_inside(name: str, receiver: BodyState, inner_half_mm: tuple[float, float], floor_top_mm: float,

@@ -8,6 +8,7 @@ import pytest
 from sim.scene import Placement, build_scene
 from sim.tasks import get_task, list_tasks, suites
 from sim.tasks.interventions import (
+    Block,
     Displace,
     GripperNear,
     InterventionSpec,
@@ -58,8 +59,8 @@ def test_layouts_hold_every_item_the_interventions_name(task_id: str) -> None:
             if isinstance(iv.action, ReplaceInstruction):
                 assert iv.max_count == 1 and iv.action.target in names and iv.action.receiver in names
             else:
-                assert isinstance(iv.action, Displace)
-        build_scene(layout)  # no overlapping footprints
+                assert isinstance(iv.action, Displace | Block)
+        build_scene(layout, arena=task.arena, initial_joints=task.initial_joints)  # no overlapping footprints
     assert make_tracker(task, 0).counts == (0,) * len(task.interventions)
 
 

@@ -113,10 +113,10 @@ def test_a_mug_centred_on_the_plate_is_on_it(robot: SimRobot) -> None:
     assert math.dist(mug.body().center_mm[:2], snap.obj("plate").body().center_mm[:2]) < ONTOP_XY_MM
 
 
-def test_in_a_bowl_without_a_libero_region_needs_the_centre_inside_and_contact() -> None:
+def test_in_a_bowl_without_a_libero_region_needs_the_centre_inside_and_the_bowl_bearing_it() -> None:
     """The black bowl has no LIBERO region: "in" it is the centre inside its inner region (floor to
-    rim) and touching it. Held there in the air by a pose, the box is not in it; let go, it
-    settles on the bowl's floor and is."""
+    rim) and the bowl bearing its weight. Held there in the air by a pose, the box is not in it;
+    let go, it settles on the bowl's floor and is."""
     with SimRobot([Placement("black_bowl", "bowl", 450.0, 150.0), Placement("cream_cheese", "cheese", 450.0, -100.0)],
                   publish_hz=0.0) as robot:
         snap = robot.snapshot()
@@ -127,8 +127,8 @@ def test_in_a_bowl_without_a_libero_region_needs_the_centre_inside_and_contact()
         hovering = robot.snapshot()
         assert "bowl" not in hovering.obj("cheese").contacts
         check = check_placement(hovering, simple_goal("cheese", "bowl", "in", hovering))
-        assert not check.inside and "not touching the bowl" in check.explain(), check.explain()
-        assert "centre not inside" not in check.explain()  # its centre is inside: only the contact is missing
+        assert not check.inside and "the bowl bears 0% of its weight" in check.explain(), check.explain()
+        assert "centre not inside" not in check.explain()  # its centre is inside: only the support is missing
         snap = _settle(robot, 1.5)
         assert "bowl" in snap.obj("cheese").contacts
         check = check_placement(snap, simple_goal("cheese", "bowl", "in", snap))
