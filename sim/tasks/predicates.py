@@ -103,13 +103,13 @@ class RegionBox:
         extent), its bottom lowered by `lower_mm`."""
         d = self.local(point_mm)
         hx, hy, hz = self.half_mm
-        return abs(d[0]) < hx and abs(d[1]) < hy and -hz - lower_mm < d[2] < hz
+        return bool(abs(d[0]) < hx and abs(d[1]) < hy and -hz - lower_mm < d[2] < hz)
 
     def under(self, point_mm: NDArray[np.float64]) -> bool:
         """LIBERO's under: over the box's extent, between its top - 5 mm and 100 mm above that."""
         d = self.local(point_mm)
         hx, hy, hz = self.half_mm
-        return hz - UNDER_BELOW_MM < d[2] < hz + UNDER_ABOVE_MM and abs(d[0]) < hx and abs(d[1]) < hy
+        return bool(hz - UNDER_BELOW_MM < d[2] < hz + UNDER_ABOVE_MM and abs(d[0]) < hx and abs(d[1]) < hy)
 
 
 @dataclass(frozen=True)
@@ -174,7 +174,7 @@ def in_receiver(obj: BodyState, region: RegionBox) -> PlacementCheck:
     inside = region.contains_oriented(obj.center_mm)
     borne = obj.support_n.get(region.owner, 0.0)
     share = borne / obj.weight_n if obj.weight_n > 0 else 0.0
-    supported = share >= SUPPORT_FRACTION
+    supported = bool(share >= SUPPORT_FRACTION)
     ok = inside and supported
     why = [w for w, bad in ((f"centre not inside {region.name}", not inside),
                             (f"the {region.owner} bears {share:.0%} of its weight (needs {SUPPORT_FRACTION:.0%})",
@@ -186,7 +186,7 @@ def on_table(obj: BodyState) -> PlacementCheck:
     """Left on the table: the table bears at least `SUPPORT_FRACTION` of its weight (not in a
     receiver, not on another object, not held), released and at rest."""
     share = obj.support_n.get("table", 0.0) / obj.weight_n if obj.weight_n > 0 else 0.0
-    ok = share >= SUPPORT_FRACTION
+    ok = bool(share >= SUPPORT_FRACTION)
     return _finish(obj, ok, f"the table bears {share:.0%} of its weight" + ("" if ok else f" (needs {SUPPORT_FRACTION:.0%})"))
 
 

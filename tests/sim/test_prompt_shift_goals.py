@@ -5,7 +5,9 @@ leaves the bbq sauce on the table."""
 
 from __future__ import annotations
 
+import json
 import math
+from typing import Any
 
 import pytest
 
@@ -46,19 +48,19 @@ def test_task_5_fails_when_the_bbq_sauce_is_put_in_the_tray_too() -> None:
         assert "bbq_sauce left on the table: not placed (the table bears 0% of its weight" in both.explain(), both.explain()
 
 
-def _checked(goal: ReplaceInstruction, **record: object) -> tuple[bool, str]:
+def _checked(goal: ReplaceInstruction, **record: Any) -> tuple[bool, str]:
     watch = StageWatch()
-    watch._record = StageRecord(**record)  # type: ignore[arg-type]  # the record the hook would have kept
+    watch._record = StageRecord(**record)  # the record the hook would have kept
     ok, lines = watch.check(goal)
     return ok, "; ".join(lines)
 
 
 def test_task_3_needs_set_down_then_stove_on_then_the_final_placement_with_the_stove_still_on() -> None:
-    in_order = dict(changed_at=5.0, set_down_at=8.0, on_since=20.0, on_now=True, last_release_at=40.0)
+    in_order: dict[str, Any] = dict(changed_at=5.0, set_down_at=8.0, on_since=20.0, on_now=True, last_release_at=40.0)
     ok, text = _checked(STOVE_CHANGE, **in_order)
     assert ok, text
     assert "put down on the table after the change: yes" in text and "before the final placement" in text
-    cases = {
+    cases: dict[str, dict[str, Any]] = {
         "put down on the table after the change: no": dict(in_order, set_down_at=None),
         "was turned off again": dict(in_order, on_now=False),
         "is not on at the end": dict(in_order, on_since=None, on_now=False),
@@ -81,7 +83,8 @@ def test_task_3_episode_records_each_stage_in_order_and_the_stove_stays_on() -> 
     with TaskEnv(get_task("prompt_pudding_stove_then_plate"), 0) as env:
         summary = env.run_episode()
         stove = env.robot.snapshot().joints[f"{STOVE}/button"]
-    assert summary["success"], summary["predicate"]
+    assert summary["success"] is True, summary["predicate"]
+    json.dumps(summary)  # what a worker sends the server: plain JSON types only
     st = summary["stages"]
     assert st["changed_at"] < st["set_down_at"] < st["on_since"] < st["last_release_at"], st
     assert st["on_now"] and stove >= 0.5
@@ -98,7 +101,8 @@ def test_task_4_episode_the_obstacle_lands_in_the_way_as_the_fingers_close_on_th
         start = env.robot.snapshot()
         summary = env.run_episode()
         end = env.robot.snapshot()
-    assert summary["success"], summary["predicate"]
+    assert summary["success"] is True, summary["predicate"]
+    json.dumps(summary)
     fired = summary["interventions"]["fired"]
     assert len(fired) == 2 and "displace wine_bottle_1" in fired[0] and "Avoid the obstacle" in fired[1]
     assert "the gripper closing on the chocolate_pudding_1" in fired[0]
