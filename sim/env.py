@@ -27,6 +27,7 @@ from sim.oracle.goal_parse import parse_goal
 from sim.oracle.noise import OracleNoise
 from sim.robot import Clock, SimRobot
 from sim.scene import build_scene
+from sim.tasks.grasp_line import with_grasp_line
 from sim.tasks.interventions import Fired, ReplaceInstruction, make_tracker
 from sim.tasks.judge import GoalCheck, judge_tree, simple_goal
 from sim.tasks.predicates import on_table
@@ -120,8 +121,9 @@ class TaskEnv:
 
     def success(self) -> GoalCheck:
         """The task's predicate: a LIBERO task's BDDL goal, unless an instruction change set
-        another goal; otherwise the goal in force as target/receiver/relation."""
-        return self._judge(self.robot.snapshot())
+        another goal; otherwise the goal in force as target/receiver/relation. On a belt with a
+        yellow line, the target must also have been grasped downstream of it (`sim.tasks.grasp_line`)."""
+        return with_grasp_line(self._judge(self.robot.snapshot()), self.conveyor, self.goal.target)
 
     def _judge(self, snap: WorldSnapshot) -> GoalCheck:
         tree = self.task.goal_tree

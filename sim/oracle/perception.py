@@ -12,13 +12,18 @@ triangulated estimate and its offset from the tool, measured this cycle), the su
 prior knowledge a model has about the named objects: their catalog sizes (for grasp and
 release heights) and that things rest on the table. It never reads a pose from the simulator:
 a wrong box or a stale offset makes it miss exactly as it would make a model miss.
+
+On a belt with a yellow line that the target must be picked downstream of (Dynamic Reasoning task
+7), the Executor first waits until its estimate of the target is past the line (`wait_for_line`):
+where the line lies and how fast the belt runs are read from the task's definition (as a
+fixture's yaw is), where the target is comes from the estimate.
 """
 
 from __future__ import annotations
 
 import math
 from collections.abc import Callable, Sequence
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -30,6 +35,9 @@ from sim.oracle import skills
 from sim.oracle.noise import NoiseSource
 from sim.oracle.policy import MAX_MOVE_MM, MIN_GRASP_Z_MM, PAD_ABOVE_TCP_MM, Z_TOL_MM, Proposal, _moves
 from sim.oracle.roles import Segmenter
+
+if TYPE_CHECKING:
+    from sim.conveyor import ConveyorSpec
 
 TRAVEL_Z_MM = 190.0  # tool height for travel with empty fingers: above the tallest catalog object (140 mm) + clearance
 XY_TOL_MM = 4.0
@@ -196,6 +204,52 @@ def rim_pick(inputs: ExecutorInput, obj: CatalogEntry, t: TargetView,
             "done": False, "command": {"actions": actions}, "expect": "the vessel held by its rim, lifted"}
 
 
+LINE_MARGIN_MM = 20.0
+"""How far past the yellow line the estimate must be before the grasp starts: the estimate's error
+(a few mm) with room to spare; the belt only carries the target farther while the arm comes."""
+MAX_WAIT_S = SafetyEnvelope().max_wait_s
+MAX_ACTIONS = SafetyEnvelope().max_actions
+
+
+def line_belt(instruction: str) -> ConveyorSpec | None:
+    """The belt, with its yellow line, of the task whose instruction `instruction` is (None: no
+    task's belt has a line under this instruction). The line's place and the belt's speed and
+    direction are facts of the task's definition, the same on every seed, as a fixture's yaw is."""
+    from sim.tasks import list_tasks
+
+    for task in list_tasks():
+        belt = task.conveyor
+        if task.instruction == instruction and belt is not None and belt.line_mm is not None:
+            return belt
+    return None
+
+
+def wait_for_line(inputs: ExecutorInput, obj: CatalogEntry) -> Proposal | None:
+    """Before a grasp on a belt with a yellow line: when the target's estimate is not yet
+    `LINE_MARGIN_MM` past the line, take the arm home (out of the views) and wait for the belt to
+    carry it there (at the belt's speed; at most one batch of waits), then end the attempt so
+    that the next one locates it afresh (the estimate is kept within an attempt and goes stale
+    while the target rides). None: no line, or the target is past it."""
+    belt, t = line_belt(inputs.instruction), inputs.target
+    if belt is None or belt.line_mm is None or t is None or t.position_mm is None or not belt.speed_mm_s > 0:
+        return None
+    along = belt.along_of((t.position_mm[0], t.position_mm[1]))
+    short = belt.line_mm + LINE_MARGIN_MM - along
+    if short <= 0.0:
+        return None
+    seconds = short / belt.speed_mm_s
+    n = min(MAX_ACTIONS - 1, math.ceil(seconds / MAX_WAIT_S))
+    each = round(min(MAX_WAIT_S, seconds / n + 0.05), 1)
+    label = words(obj.name)
+    where = f"{belt.line_mm - along:.0f} mm upstream of" if along < belt.line_mm else \
+        f"only {along - belt.line_mm:.0f} mm past"
+    return {"assessment": f"the {label} is {where} the yellow line (estimate) and must be picked up downstream of "
+                          f"it: waiting {n * each:.0f} s for the belt to carry it {min(short, n * each * belt.speed_mm_s):.0f}"
+                          " mm on, then ending the attempt so that it is located again", "done": True,
+            "command": {"actions": [{"type": "home"}] + [{"type": "wait", "seconds": each}] * n},
+            "expect": f"the {label} past the yellow line"}
+
+
 def split_moves(actions: list[dict[str, Any]], limit_mm: float = MAX_MOVE_MM) -> list[dict[str, Any]]:
     """Moves longer than the controller's per-move limit, as several shorter ones."""
     out: list[dict[str, Any]] = []
@@ -241,6 +295,9 @@ def pick(inputs: ExecutorInput, obj: CatalogEntry,
     if not _located(t):
         return _not_located(inputs)
     assert t is not None and t.offset_mm is not None
+    waiting = wait_for_line(inputs, obj)
+    if waiting is not None:
+        return waiting
     if obj.grasp == "rim":
         return rim_pick(inputs, obj, t, rim_lift)
     dx, dy, _ = t.offset_mm

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -103,8 +103,7 @@ def seed_riders(belt: ConveyorSpec, names: tuple[str, ...], seed: int) -> Convey
     riders = tuple(Rider(n, round(min(belt.length_mm, RIDER_FIRST_MM + k * RIDER_SPACING_MM + float(rng.uniform(-ja, ja))), 1),
                          round(float(rng.uniform(-across, across)), 1), round(float(rng.uniform(-jy, jy)), 1))
                    for k, n in enumerate(order))
-    return ConveyorSpec(belt.start_xy_mm, belt.heading_deg, belt.length_mm, belt.width_mm, belt.speed_mm_s, riders,
-                        belt.order)
+    return replace(belt, riders=riders)  # the belt's other facts (its order, its yellow line) stay
 
 
 def conveyor_layout(seed: int, belt: ConveyorSpec, receivers: tuple[str, ...], clearance_mm: float = 25.0) -> list[Placement]:
