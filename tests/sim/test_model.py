@@ -52,6 +52,8 @@ def test_catalog_is_graspable_and_distinct() -> None:
         assert all(0.0 < i < h for i, h in zip(e.inner_half_mm, e.half_extents_mm[:2], strict=True)), name
         assert 0.0 <= e.floor_top_mm <= e.height_mm + 0.5, name  # the floor is inside it (a plate's: its top)
     for task in list_tasks("pick_place") + list_tasks("scene_shift") + list_tasks("prompt_shift"):
+        if task.libero is not None:  # a LIBERO scene's instances and regions (checked by the BDDL reader)
+            continue
         rec, tgt = CATALOG[task.receiver], CATALOG[task.target]
         assert rec.inner_half_mm is not None
         if task.relation == "in":  # the target lies inside the inner region on its narrow side at least
