@@ -42,7 +42,10 @@ def motion_supervisor(scene: OracleScene, target: str, subgoal: Subgoal | None, 
                 "message": f"the gripper is holding the {scene.holding.replace('_', ' ')}, not the {target.replace('_', ' ')}"}
     if scene.holding is None and subgoal is not None and subgoal.expects_holding is False:
         t = scene.obj(target)
-        if t.pos_mm[2] > 20.0 and not t.touching_gripper:
+        # fell: off the table and out of fingers that were not opened to let it go (a release onto
+        # a raised receiver, the rack's shelf, leaves it up there with the fingers open wide)
+        released = scene.gap_mm >= t.entry.width_mm
+        if t.pos_mm[2] > 20.0 and not t.touching_gripper and not released:
             return {"level": "stop", "category": "dropped_object", "message": f"the {target.replace('_', ' ')} fell"}
     tx, ty, tz = scene.tcp_mm
     approaching = running.startswith(("move down", "gripper close"))

@@ -57,8 +57,11 @@ class OracleScene:
         """The task's own predicate for this placement (privileged: the oracle's Verifier)."""
         from sim.tasks.judge import judge_tree, simple_goal
 
-        if self.judged is not None and (receiver not in self.objects or target not in self.objects):
-            return self.judged  # a region or a fixture part: the task's own goal says what counts
+        fixture = receiver in self.objects and self.objects[receiver].entry.kind == "fixture"
+        if self.judged is not None and (receiver not in self.objects or target not in self.objects or fixture):
+            # a region, a fixture part or a fixture (on the cabinet is on its top region, not within
+            # 30 mm of its origin): the task's own goal says what counts
+            return self.judged
         assert self.world is not None, "an OracleScene built without its WorldSnapshot cannot judge placements"
         return judge_tree(self.world, simple_goal(target, receiver, relation, self.world))
 

@@ -1,7 +1,8 @@
 """What the prompt-shift tasks' replacement goals require beyond a placement (the paper's appendix F):
 task 3 puts the pudding down, turns the stove on and keeps it on before the final placement; task 4
 moves an obstacle into the way at the gripper-closing event and it must not be touched; task 5
-leaves the bbq sauce on the table."""
+leaves the bbq sauce on the table. And the oracle's monitor does not call a release onto a raised
+receiver a drop."""
 
 from __future__ import annotations
 
@@ -12,8 +13,12 @@ from typing import Any
 import pytest
 
 from harness.robot import CancelToken, WaitStep
+from harness.roles.subgoal import Subgoal
+from sim.catalog import get_entry
 from sim.env import TaskEnv, judge
 from sim.oracle.backend import Goal
+from sim.oracle.roles import motion_supervisor
+from sim.oracle.view import ObjectView, OracleScene
 from sim.robot import SimRobot
 from sim.scene import Placement
 from sim.tasks import get_task
@@ -120,3 +125,19 @@ def test_task_4_episode_the_obstacle_lands_in_the_way_as_the_fingers_close_on_th
     assert off_path(moved_to) < off_path(start.obj(BOTTLE).position_mm)
     assert off_path(moved_to) < 130.0
     assert summary["stages"]["touched_obstacle_at"] is None
+
+
+def _scene_after_release(gap_mm: float) -> OracleScene:
+    bottle = ObjectView("wine_bottle_1", get_entry("wine_bottle"), (420.0, 180.0, 160.0), 0.0, 40.0, False)
+    return OracleScene({"wine_bottle_1": bottle}, (420.0, 180.0, 260.0), (0.0, 1.0, 0.0), gap_mm, None, 10.0)
+
+
+def test_the_oracle_monitor_tells_a_release_onto_a_raised_receiver_from_a_drop() -> None:
+    """Let go on the rack's shelf (fingers opened wide), a bottle 160 mm up is placed, not fallen: a
+    false "fell" STOP cut the rack recipe's settling wait short and its Verifier judged the bottle
+    while it still rolled. With the fingers still closed (not opened to release) it fell."""
+    place = Subgoal(description="place the wine bottle on the rack", target="wine_rack_1_top_region",
+                    success_criterion="on the rack", expects_holding=False)
+    assert motion_supervisor(_scene_after_release(60.0), "wine_bottle_1", place)["level"] == "none"
+    dropped = motion_supervisor(_scene_after_release(5.0), "wine_bottle_1", place)
+    assert dropped["level"] == "stop" and dropped["category"] == "dropped_object"
