@@ -286,12 +286,18 @@ def pick(inputs: ExecutorInput, obj: CatalogEntry,
     if r.gripper_closed:
         # Closed and not holding (shut on nothing, or blocked on the object's top): the estimate
         # this attempt acted on is wrong or stale (the object may have moved). Open, back off, and
-        # end the attempt so that the next one locates it again.
+        # end the attempt so that the next one locates it again. A box the fingers stopped on (its
+        # top, or its long side across them: they stayed wider than it) turns the wrist on too.
         rise = max(0.0, TRAVEL_Z_MM - tz)
-        return {"assessment": f"the gripper closed without the {label}: the estimate I used is wrong or stale; "
-                              "opening and backing off", "done": True,
-                "command": {"actions": [{"type": "gripper", "state": "open"}] + _moves((0, 0, rise))},
-                "expect": "the gripper open above the scene"}
+        back_off = [{"type": "gripper", "state": "open"}] + _moves((0, 0, rise))
+        why = "the estimate I used is wrong or stale"
+        if obj.shape == "box" and (stopped_on(inputs, obj) or r.gripper_width_mm > obj.width_mm + 10.0):
+            delta, goal = next_grasp_yaw(inputs)
+            back_off.append(_rotate_z(delta))
+            why = (f"the fingers stopped on the box (it may lie turned across them); turning the wrist {delta:+.0f} "
+                   f"deg (fingers at {goal:+.0f} deg)")
+        return {"assessment": f"the gripper closed without the {label}: {why}; opening and backing off", "done": True,
+                "command": {"actions": back_off}, "expect": "the gripper open above the scene"}
     if not _located(t):
         return _not_located(inputs)
     assert t is not None and t.offset_mm is not None
@@ -314,11 +320,66 @@ def pick(inputs: ExecutorInput, obj: CatalogEntry,
     if not opened:
         return {"assessment": "above the object but the gripper is not open", "done": False,
                 "command": {"actions": [{"type": "gripper", "state": "open"}] + _moves((0, 0, max(0.0, TRAVEL_Z_MM - tz)))}}
+    turn = wrist_turn(inputs, obj)
+    if turn is not None:
+        return turn
     gz = grasp_height_mm(obj, resting_bottom_mm(obj, t))
     actions = _moves((0, 0, gz - tz)) if abs(tz - gz) > Z_TOL_MM else []
     actions.append({"type": "gripper", "state": "close"})
     return {"assessment": f"above the {label}; descending to {gz:.0f} mm and closing", "done": False,
             "command": {"actions": actions}, "expect": "the object between the closed fingers"}
+
+
+GRASP_YAWS_DEG = (0.0, 45.0, -45.0)
+"""The wrist turns a box grasp tries, about the tool's z from the home finger axis (world y): a box
+gives no orientation in its camera boxes, so a long box turned across the fingers (its extent
+along them over the opening: the pudding 80 x 46 mm turned 54 deg spans 92 mm) stops the descent
+on its top; the next descent turns the wrist 45 deg on, and one of the three leaves the box at most
+22.5 deg off its short side (the pudding then spans 73 mm)."""
+
+
+def finger_yaw_deg(inputs: ExecutorInput) -> float:
+    """The fingers' closing axis from world y, about z (measured), in [-90, 90)."""
+    axis = rpy_to_matrix(inputs.robot.tool_rpy_deg)[:, 1]
+    return (math.degrees(math.atan2(-axis[0], axis[1])) + 90.0) % 180.0 - 90.0
+
+
+def next_grasp_yaw(inputs: ExecutorInput) -> tuple[float, float]:
+    """(turn, fingers' yaw after it), degrees: the next of `GRASP_YAWS_DEG` after the one the
+    fingers are nearest now (measured)."""
+    now = finger_yaw_deg(inputs)
+    k = min(range(len(GRASP_YAWS_DEG)), key=lambda j: abs((now - GRASP_YAWS_DEG[j] + 90.0) % 180.0 - 90.0))
+    goal = GRASP_YAWS_DEG[(k + 1) % len(GRASP_YAWS_DEG)]
+    return (goal - now + 90.0) % 180.0 - 90.0, goal
+
+
+def _rotate_z(delta_deg: float) -> dict[str, Any]:
+    return {"type": "rotate", "axis": "+z" if delta_deg > 0 else "-z", "angle_deg": round(abs(delta_deg), 1)}
+
+
+def stopped_on(inputs: ExecutorInput, obj: CatalogEntry) -> bool:
+    """Whether this attempt's last descent stopped on the box itself (measured: "stalled against"
+    it) with no wrist turn since."""
+    if obj.shape != "box":
+        return False
+    blocked = [i for i, h in enumerate(inputs.history) if f"stalled against {obj.name}" in h]
+    turned = [i for i, h in enumerate(inputs.history)
+              if any(f"rotate {a}" in h.split("| measured")[0] for a in ("+z", "-z"))]
+    return bool(blocked) and not (turned and turned[-1] > blocked[-1])
+
+
+def wrist_turn(inputs: ExecutorInput, obj: CatalogEntry) -> Proposal | None:
+    """After a descent that stopped on the box (`stopped_on`), turn the wrist to the next of
+    `GRASP_YAWS_DEG` (rising to the travel height first); None otherwise."""
+    if not stopped_on(inputs, obj):
+        return None
+    delta, goal = next_grasp_yaw(inputs)
+    tz = inputs.robot.tool_pos_mm[2]
+    actions = _moves((0, 0, TRAVEL_Z_MM - tz)) if tz < TRAVEL_Z_MM - Z_TOL_MM else []
+    actions.append(_rotate_z(delta))
+    return {"assessment": f"the last descent stopped on the {words(obj.name)}'s top: it may lie turned across the "
+                          f"fingers; turning the wrist {delta:+.0f} deg (fingers at {goal:+.0f} deg) and trying again",
+            "done": False, "command": {"actions": actions}, "expect": "the fingers turned over the object"}
 
 
 MOVED_AWAY = "is no longer where it was located in the camera views"

@@ -68,10 +68,6 @@ def _oracle_run_succeeds(task_id: str, seed: int, capsys: pytest.CaptureFixture[
 # never succeeded (a success would mean the gap closed: the test then fails so that this list is
 # updated); otherwise it succeeds on some seeds.
 ORACLE_GAPS: dict[str, tuple[bool, str]] = {
-    "prompt_pudding_stove_then_plate": (False, "seed 2 of 0-4: the pudding (80 x 46 mm) stands turned 54 deg from the "
-                                               "fingers' closing axis (libero_goal draws its yaw from the full circle) and "
-                                               "the perception-mode top grasp does not turn the wrist: a finger lands on "
-                                               "the box before the change can fire"),
     "reason_category_edible": (False, "seeds 2 and 4 of 0-4: the pudding, between a bowl and a mug on the belt, is "
                                       "boxed in two views whose rays disagree and is never located"),
     "reason_exclusion_not_bowl": (False, "seeds 0 and 4 of 0-4: the porcelain mug, held by its rim, meets the basket's "
