@@ -32,7 +32,10 @@ from numpy.typing import NDArray
 Relation = Literal["in", "on"]
 
 REST_SPEED_MM_S = 15.0
-SUPPORT_FRACTION = 0.5  # "in" a receiver: the receiver bears at least this share of the object's weight
+SUPPORT_FRACTION = 0.5
+""""In" a receiver: the receiver gives at least this share of the upward force that holds the object
+up (of all its contacts' together, not of its weight: a box still settling in the tray is held up by
+the tray alone while the force on it swings around its weight)."""
 ONTOP_XY_MM = 30.0  # LIBERO check_ontop: 0.03 m
 UNDER_BELOW_MM = 5.0  # LIBERO under(): total_size[2] - 0.005
 UNDER_ABOVE_MM = 100.0  # LIBERO under(): other_height = 0.10
@@ -169,25 +172,32 @@ def in_region(obj: BodyState, region: RegionBox) -> PlacementCheck:
 def in_receiver(obj: BodyState, region: RegionBox) -> PlacementCheck:
     """In a receiver's own inside (a bowl, the tray; `receiver_inside`), as the paper scores a tray
     placement: the object's centre inside the oriented region, the receiver bearing its weight
-    from below (at least `SUPPORT_FRACTION` of it), released and at rest."""
+    from below (at least `SUPPORT_FRACTION` of the upward force on it), released and at rest."""
     assert region.owner is not None
     inside = region.contains_oriented(obj.center_mm)
-    borne = obj.support_n.get(region.owner, 0.0)
-    share = borne / obj.weight_n if obj.weight_n > 0 else 0.0
+    share = support_share(obj, region.owner)
     supported = bool(share >= SUPPORT_FRACTION)
     ok = inside and supported
     why = [w for w, bad in ((f"centre not inside {region.name}", not inside),
-                            (f"the {region.owner} bears {share:.0%} of its weight (needs {SUPPORT_FRACTION:.0%})",
+                            (f"the {region.owner} gives {share:.0%} of what holds it up (needs {SUPPORT_FRACTION:.0%})",
                              not supported)) if bad]
     return _finish(obj, ok, "; ".join(why) if why else f"inside {region.name}, borne by the {region.owner}")
 
 
 def on_table(obj: BodyState) -> PlacementCheck:
-    """Left on the table: the table bears at least `SUPPORT_FRACTION` of its weight (not in a
+    """Left on the table: the table gives at least `SUPPORT_FRACTION` of what holds it up (not in a
     receiver, not on another object, not held), released and at rest."""
-    share = obj.support_n.get("table", 0.0) / obj.weight_n if obj.weight_n > 0 else 0.0
+    share = support_share(obj, "table")
     ok = bool(share >= SUPPORT_FRACTION)
-    return _finish(obj, ok, f"the table bears {share:.0%} of its weight" + ("" if ok else f" (needs {SUPPORT_FRACTION:.0%})"))
+    return _finish(obj, ok, f"the table gives {share:.0%} of what holds it up"
+                   + ("" if ok else f" (needs {SUPPORT_FRACTION:.0%})"))
+
+
+def support_share(obj: BodyState, by: str) -> float:
+    """The share of the upward force on `obj` (all its contacts' together) that `by` gives; 0 when
+    nothing holds it up (in the air)."""
+    total = sum(max(0.0, f) for f in obj.support_n.values())
+    return max(0.0, obj.support_n.get(by, 0.0)) / total if total > 1e-6 else 0.0
 
 
 def receiver_inside(name: str, receiver: BodyState, inner_half_mm: tuple[float, float], floor_top_mm: float,

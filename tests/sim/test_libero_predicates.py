@@ -127,7 +127,7 @@ def test_in_a_bowl_without_a_libero_region_needs_the_centre_inside_and_the_bowl_
         hovering = robot.snapshot()
         assert "bowl" not in hovering.obj("cheese").contacts
         check = check_placement(hovering, simple_goal("cheese", "bowl", "in", hovering))
-        assert not check.inside and "the bowl bears 0% of its weight" in check.explain(), check.explain()
+        assert not check.inside and "the bowl gives 0% of what holds it up" in check.explain(), check.explain()
         assert "centre not inside" not in check.explain()  # its centre is inside: only the support is missing
         snap = _settle(robot, 1.5)
         assert "bowl" in snap.obj("cheese").contacts

@@ -43,14 +43,14 @@ def test_task_5_fails_when_the_bbq_sauce_is_put_in_the_tray_too() -> None:
         assert robot.execute(WaitStep(1.5), CancelToken()).status == "completed"
         ok = judge(robot.snapshot(), goal)
         assert ok.success, ok.explain()
-        assert "bbq_sauce left on the table: placed, released and at rest (the table bears 10" in ok.explain()
+        assert "bbq_sauce left on the table: placed, released and at rest (the table gives 10" in ok.explain()
 
         robot.run_on_sim_thread(lambda sim: set_object_pose(sim, "bbq_sauce", TRAY_XY[0] + 60.0, TRAY_XY[1], floor + 1.0, 0.0))
         assert robot.execute(WaitStep(1.5), CancelToken()).status == "completed"
         both = judge(robot.snapshot(), goal)
         assert not both.success
         assert "chocolate_pudding in wooden_tray: placed" in both.explain()  # the pudding alone would pass
-        assert "bbq_sauce left on the table: not placed (the table bears 0% of its weight" in both.explain(), both.explain()
+        assert "bbq_sauce left on the table: not placed (the table gives 0% of what holds it up" in both.explain(), both.explain()
 
 
 def _checked(goal: ReplaceInstruction, **record: Any) -> tuple[bool, str]:

@@ -68,12 +68,15 @@ def _oracle_run_succeeds(task_id: str, seed: int, capsys: pytest.CaptureFixture[
 # never succeeded (a success would mean the gap closed: the test then fails so that this list is
 # updated); otherwise it succeeds on some seeds.
 ORACLE_GAPS: dict[str, tuple[bool, str]] = {
-    "reason_category_edible": (False, "seeds 2 and 4 of 0-4: the pudding, between a bowl and a mug on the belt, is "
-                                      "boxed in two views whose rays disagree and is never located"),
-    "reason_exclusion_not_bowl": (False, "seeds 0 and 4 of 0-4: the porcelain mug, held by its rim, meets the basket's "
-                                         "wall on the way down and a finger still touches it after the release"),
-    "reason_exclusion_not_red": (False, "0/5 at 320x240, 1/5 at 640x480 on seeds 0-4: the white-yellow mug, held by "
-                                        "its rim, stalls on the basket's wall and is not let go, or not over its inside"),
+    "reason_category_edible": (False, "8/10 on seeds 0-9 at 640x480 (failing 4 and 9; 2 and 4 "
+                                      "of 0-4 at 320x240): the pudding, between a bowl and a mug on the belt, is boxed "
+                                      "in two views whose rays disagree and is never located"),
+    "reason_exclusion_not_bowl": (False, "3/10 on seeds 0-9 at 640x480: the porcelain mug, held by "
+                                         "its rim, meets the basket's wall on the way down and a finger still touches "
+                                         "it after the release"),
+    "reason_exclusion_not_red": (False, "3/10 on seeds 0-9 at 640x480 (0/5 on 0-4 at 320x240): "
+                                        "the white-yellow mug, held by its rim, stalls on the basket's wall and is not "
+                                        "let go, or not over its inside"),
 }
 """Each of the 30 LIBERO tasks succeeds on its seed here. Known weak seeds, measured with
 bench/oracle_suites.py (README, Measurements): the top drawer with the bowl succeeds on 17 of

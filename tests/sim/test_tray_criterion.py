@@ -1,5 +1,6 @@
 """The paper's tray criterion (appendix F, success criteria) for "in" a receiver: the object's
-centre inside the oriented tray region, upward load-bearing support from the tray, and release.
+centre inside the oriented tray region, upward load-bearing support from the tray (its share of the upward force on the object), and
+release.
 On real scenes with physics settling, and on the predicate's own frame arithmetic."""
 
 from __future__ import annotations
@@ -49,7 +50,7 @@ def test_a_box_stacked_on_another_in_the_tray_is_not_in_it_until_the_tray_bears_
         stacked = check_placement(snap, simple_goal("butter", "tray", "in", snap))
         assert not stacked.inside and not stacked.success
         assert "centre not inside" not in stacked.explain()  # inside the region: only the support is missing
-        assert "the tray bears 0% of its weight" in stacked.explain(), stacked.explain()
+        assert "the tray gives 0% of what holds it up" in stacked.explain(), stacked.explain()
         cheese = check_placement(snap, simple_goal("cheese", "tray", "in", snap))
         assert cheese.success, cheese.explain()  # the box underneath is borne by the tray (and the butter)
 
@@ -67,7 +68,9 @@ def _turned_tray(yaw_deg: float) -> RegionBox:
 
 
 def _box_at(x: float, y: float, borne_share: float) -> BodyState:
-    return BodyState((x, y, 20.0), half_height_mm=9.0, support_n={"tray": 2.0 * borne_share}, weight_n=2.0)
+    """Held up by the tray's share of the upward force and the table's (lying across the wall)."""
+    return BodyState((x, y, 20.0), half_height_mm=9.0, support_n={"tray": 2.0 * borne_share, "table": 2.0 * (1 - borne_share)},
+                     weight_n=2.0)
 
 
 def test_the_region_is_oriented_a_point_in_its_world_box_but_off_its_turned_footprint_is_outside() -> None:
@@ -85,6 +88,12 @@ def test_the_tray_must_bear_at_least_the_stated_share_of_the_weight() -> None:
     tray = _turned_tray(0.0)
     assert in_receiver(_box_at(450.0, 0.0, SUPPORT_FRACTION + 0.05), tray).success
     short = in_receiver(_box_at(450.0, 0.0, SUPPORT_FRACTION - 0.05), tray)
-    assert not short.success and "bears 45% of its weight (needs 50%)" in short.explain(), short.explain()
+    assert not short.success and "gives 45% of what holds it up (needs 50%)" in short.explain(), short.explain()
+    # the share is of the force holding it up, not of its weight: settling, the force swings around
+    # the weight, and a box the tray alone holds up is borne by it
+    settling = BodyState((450.0, 0.0, 20.0), half_height_mm=9.0, support_n={"tray": 0.8}, weight_n=2.0)
+    assert in_receiver(settling, tray).success
+    in_the_air = BodyState((450.0, 0.0, 20.0), half_height_mm=9.0, support_n={}, weight_n=2.0)
+    assert not in_receiver(in_the_air, tray).inside
     held = BodyState((450.0, 0.0, 20.0), half_height_mm=9.0, touching_gripper=True, support_n={"tray": 2.0}, weight_n=2.0)
     assert not in_receiver(held, tray).success and not in_receiver(held, tray).released
