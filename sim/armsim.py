@@ -150,16 +150,19 @@ class ArmSim:
                     (left if pad == self.pads[0] else right).add(self.item_names[k])
         return left, right
 
+    def geom_label(self, gid: int) -> str:
+        """What a geom belongs to: its scene item's name, else "robot", "table" or "world"."""
+        k = self.geom_item[gid]
+        if k >= 0:
+            return self.item_names[k]
+        return "robot" if self.robot_geom[gid] else ("table" if gid == self.scene.table_geom else "world")
+
     def item_contacts(self) -> dict[str, set[str]]:
         """For every item, the names of other items and of "table"/"robot" it touches."""
         out: dict[str, set[str]] = {n: set() for n in self.item_names}
         for i in range(self.data.ncon):
             g = [int(v) for v in self.data.contact.geom[i]]
-            labels = []
-            for gid in g:
-                k = self.geom_item[gid]
-                labels.append(self.item_names[k] if k >= 0 else ("robot" if self.robot_geom[gid] else
-                              ("table" if gid == self.scene.table_geom else "world")))
+            labels = [self.geom_label(gid) for gid in g]
             for a, b, gid in ((labels[0], labels[1], g[0]), (labels[1], labels[0], g[1])):
                 if self.geom_item[gid] >= 0 and a != b:
                     out[a].add(b)
@@ -180,9 +183,7 @@ class ArmSim:
             # the normal (frame's first row) points from geom 0 to geom 1; the normal force pushes
             # geom 1 along it and geom 0 against it
             up = float(force[0] * con.frame[2] + force[1] * con.frame[5] + force[2] * con.frame[8])
-            labels = [self.item_names[self.geom_item[k]] if self.geom_item[k] >= 0 else
-                      ("robot" if self.robot_geom[k] else ("table" if k == self.scene.table_geom else "world"))
-                      for k in g]
+            labels = [self.geom_label(k) for k in g]
             for me, other, sign in ((1, 0, 1.0), (0, 1, -1.0)):
                 if self.geom_item[g[me]] >= 0 and labels[me] != labels[other]:
                     bucket = out[labels[me]]
