@@ -1,7 +1,8 @@
-"""Evaluation metrics over episode summaries (paper section 4): success rate, wall time, time score."""
+"""Evaluation metrics (paper section 4): success rate with its Wilson interval, wall time, time score."""
 
 from __future__ import annotations
 
+import math
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass
 from typing import Any
@@ -48,3 +49,36 @@ def aggregate(summaries: Iterable[Mapping[str, Any]]) -> Aggregate:
         mean_vlm_calls=sum(float(r["vlm_calls"]) for r in rows) / n if n else 0.0,
         failures=failures,
     )
+
+
+Z95 = 1.959963984540054
+"""The standard normal quantile of a two-sided 95% interval."""
+
+
+def wilson_interval(successes: int, n: int, z: float = Z95) -> tuple[float, float]:
+    """Wilson score interval of a binomial proportion (as fractions in 0..1); (0, 1) for n = 0.
+    7 successes of 10 give (0.397, 0.892)."""
+    if n < 0 or successes < 0 or successes > n:
+        raise ValueError(f"need 0 <= successes <= n, got {successes} of {n}")
+    if n == 0:
+        return (0.0, 1.0)
+    p = successes / n
+    denom = 1 + z * z / n
+    centre = (p + z * z / (2 * n)) / denom
+    half = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / denom
+    return (max(0.0, centre - half), min(1.0, centre + half))
+
+
+def difference_interval(s1: int, n1: int, s2: int, n2: int, z: float = Z95) -> tuple[float, float, float]:
+    """p1 - p2 with Newcombe's hybrid score interval (his method 10, built from the two Wilson
+    intervals): (difference, low, high) as fractions. Treats the two samples as independent,
+    which is conservative for a perturbed condition and its control on the same seeds."""
+    if n1 == 0 or n2 == 0:
+        return (0.0, -1.0, 1.0)
+    p1, p2 = s1 / n1, s2 / n2
+    l1, u1 = wilson_interval(s1, n1, z)
+    l2, u2 = wilson_interval(s2, n2, z)
+    d = p1 - p2
+    low = d - math.sqrt((p1 - l1) ** 2 + (u2 - p2) ** 2)
+    high = d + math.sqrt((u1 - p1) ** 2 + (p2 - l2) ** 2)
+    return (d, max(-1.0, low), min(1.0, high))

@@ -11,10 +11,10 @@ import sys
 from collections.abc import Sequence
 
 from harness.errors import HarnessError
-from server.commands import run, serve, tasks
+from server.commands import evaluate, run, serve, tasks
 from server.commands.errors import CLIError, Parser
 
-COMMANDS = (tasks, run, serve)
+COMMANDS = (tasks, run, evaluate, serve)
 """The command modules, in the order `motormind --help` lists them."""
 
 

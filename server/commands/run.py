@@ -25,8 +25,6 @@ def register(sub: Any) -> None:
 
 
 def add_run_arguments(p: argparse.ArgumentParser) -> None:
-    from server.backend_spec import backend_names
-
     p.add_argument("task", help="task id (see `motormind tasks`)")
     p.add_argument("--seed", type=int, default=0, help="layout seed (default 0)")
     p.add_argument("--json", action="store_true", help="print one JSON summary object as the last line")
@@ -34,6 +32,22 @@ def add_run_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--perturb", metavar="KIND[:N]", default=None,
                    help="a LIBERO-PRO condition (LIBERO tasks): base, lan, object, swap, task or environment, "
                         "N the 0-based variant (default 0); `motormind tasks --perturbations TASK` lists them")
+    add_backend_arguments(p)
+    h = p.add_argument_group("harness")
+    h.add_argument("--ablate", action="append", default=[], choices=ABLATIONS, metavar="NAME",
+                   help=f"switch a component off (repeatable): {', '.join(ABLATIONS)}")
+    h.add_argument("--schedule", choices=("concurrent", "sync"), default="concurrent",
+                   help="'sync' makes monitoring and memory block the main loop")
+    h.add_argument("--clock", choices=("paused", "realtime"), default=None,
+                   help="'paused': the world waits while models think; 'realtime': physics keeps running "
+                        "(default: the task's, realtime for the online suites, paused for the base suites)")
+    h.add_argument("--wall-budget", type=float, default=None, help="episode wall-clock budget in seconds (default 450)")
+
+
+def add_backend_arguments(p: argparse.ArgumentParser) -> None:
+    """The backend options `motormind run` and `motormind eval` share."""
+    from server.backend_spec import backend_names
+
     b = p.add_argument_group("backend")
     b.add_argument("--backend", default="oracle", choices=backend_names(),
                    help="'oracle' reads privileged simulator state (test/demo, not a VLM); 'openai' any "
@@ -53,15 +67,25 @@ def add_run_arguments(p: argparse.ArgumentParser) -> None:
                         "or 'privileged' (Executor reads true poses)")
     b.add_argument("--replay-from", metavar="FILE", help="replay: the recorded exchanges (JSON lines)")
     b.add_argument("--record", metavar="FILE", help="record every model exchange to FILE for --backend replay")
-    h = p.add_argument_group("harness")
-    h.add_argument("--ablate", action="append", default=[], choices=ABLATIONS, metavar="NAME",
-                   help=f"switch a component off (repeatable): {', '.join(ABLATIONS)}")
-    h.add_argument("--schedule", choices=("concurrent", "sync"), default="concurrent",
-                   help="'sync' makes monitoring and memory block the main loop")
-    h.add_argument("--clock", choices=("paused", "realtime"), default=None,
-                   help="'paused': the world waits while models think; 'realtime': physics keeps running "
-                        "(default: the task's, realtime for the online suites, paused for the base suites)")
-    h.add_argument("--wall-budget", type=float, default=None, help="episode wall-clock budget in seconds (default 450)")
+
+
+def backend_spec(args: argparse.Namespace) -> Any:
+    """The `BackendSpec` the backend options describe (CLIError on a bad value)."""
+    from server.backend_spec import BackendSpec
+    from sim.oracle.noise import OracleNoise
+
+    try:
+        spec = BackendSpec(name=args.backend, base_url=args.base_url, model=args.model,
+                           role_models=_role_models(args.role_model), image_max_side=args.image_max_side,
+                           oracle_noise=args.oracle_noise, oracle_latency_ms=args.oracle_latency_ms,
+                           oracle_mode=args.oracle_mode, replay_from=args.replay_from, record_to=args.record)
+    except ValidationError as err:
+        first = err.errors()[0]
+        raise CLIError(f"{'.'.join(str(p) for p in first['loc'])}: {first['msg']}") from None
+    OracleNoise.parse(spec.oracle_noise, spec.oracle_latency_ms)  # fail fast, before building a scene
+    if args.backend == "replay" and not args.replay_from:
+        raise CLIError("--backend replay needs --replay-from FILE")
+    return spec
 
 
 def _role_models(items: list[str]) -> dict[str, str]:
@@ -75,9 +99,7 @@ def _role_models(items: list[str]) -> dict[str, str]:
 
 
 def cmd_run(args: argparse.Namespace) -> int:
-    from server.backend_spec import BackendSpec
     from sim.env import TaskEnv
-    from sim.oracle.noise import OracleNoise
     from sim.tasks import get_task
 
     if args.seed < 0:
@@ -91,21 +113,14 @@ def cmd_run(args: argparse.Namespace) -> int:
             task = perturbed_task(task, args.perturb)
         except PerturbError as err:
             raise CLIError(f"--perturb {args.perturb}: {err}") from None
+    spec = backend_spec(args)
     try:
-        spec = BackendSpec(name=args.backend, base_url=args.base_url, model=args.model,
-                           role_models=_role_models(args.role_model), image_max_side=args.image_max_side,
-                           oracle_noise=args.oracle_noise, oracle_latency_ms=args.oracle_latency_ms,
-                           oracle_mode=args.oracle_mode,
-                           replay_from=args.replay_from, record_to=args.record)
         budgets = {} if args.wall_budget is None else {"wall_clock_s": args.wall_budget}
         config = EpisodeConfig.model_validate({"ablations": frozenset(args.ablate), "budgets": budgets,
                                                "schedule": args.schedule})
     except ValidationError as err:
         first = err.errors()[0]
         raise CLIError(f"{'.'.join(str(p) for p in first['loc'])}: {first['msg']}") from None
-    OracleNoise.parse(spec.oracle_noise, spec.oracle_latency_ms)  # fail fast, before building a scene
-    if args.backend == "replay" and not args.replay_from:
-        raise CLIError("--backend replay needs --replay-from FILE")
     out = sys.stderr if args.json else sys.stdout
     progress = None if args.quiet else (lambda line: print(line, file=out, flush=True))
     if progress:
