@@ -7,8 +7,10 @@ pool again is recorded as a crashed episode (a failure with its reason), never d
 
 from __future__ import annotations
 
+import contextlib
 import multiprocessing
-from collections.abc import Callable, Sequence
+import os
+from collections.abc import Callable, Iterator, Sequence
 from concurrent.futures import Future, ProcessPoolExecutor, as_completed
 from concurrent.futures.process import BrokenProcessPool
 from dataclasses import asdict
@@ -20,6 +22,24 @@ from server.evaluation.spec import EpisodeJob
 
 OnResult = Callable[[dict[str, Any]], None]
 """Called in the calling process with each finished episode's {"record", "events"}."""
+
+
+WORKER_THREADS = {"OMP_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
+"""One math-library thread per episode worker (as Ray sets for its workers): with a thread per
+core in every worker, two workers on two cores oversubscribe them (measured: 8 episodes in one
+worker took 51-83 s with the default threads, 32 s with one). A value the user set is kept."""
+
+
+@contextlib.contextmanager
+def worker_environment() -> Iterator[None]:
+    """The environment spawned workers inherit: `WORKER_THREADS` unless already set."""
+    added = {k: v for k, v in WORKER_THREADS.items() if k not in os.environ}
+    os.environ.update(added)
+    try:
+        yield
+    finally:
+        for k in added:
+            os.environ.pop(k, None)
 
 
 def _pool(workers: int) -> ProcessPoolExecutor:
@@ -34,17 +54,27 @@ def run_local(spec_json: dict[str, Any], jobs: Sequence[EpisodeJob], on_result: 
     `fn` is the episode function (`run_job`; a test may pass another module-level function)."""
     if workers < 1:
         raise ValueError("workers must be at least 1")
+    with worker_environment():
+        _run(spec_json, jobs, on_result, workers, fn)
+
+
+def _run(spec_json: dict[str, Any], jobs: Sequence[EpisodeJob], on_result: OnResult, workers: int,
+         fn: Callable[[dict[str, Any], dict[str, Any]], dict[str, Any]]) -> None:
     broken: list[EpisodeJob] = []
     with _pool(workers) as pool:
         futures: dict[Future[dict[str, Any]], EpisodeJob] = {
             pool.submit(fn, spec_json, asdict(job)): job for job in jobs}
-        for fut in as_completed(futures):
-            try:
-                result = fut.result()
-            except BrokenProcessPool:
-                broken.append(futures[fut])
-                continue
-            on_result(result)
+        try:
+            for fut in as_completed(futures):
+                try:
+                    result = fut.result()
+                except BrokenProcessPool:
+                    broken.append(futures[fut])
+                    continue
+                on_result(result)
+        except BaseException:  # Ctrl-C or a failing on_result: drop what has not started, then re-raise
+            pool.shutdown(wait=True, cancel_futures=True)
+            raise
     for job in broken:
         with _pool(1) as solo:
             try:
