@@ -18,7 +18,7 @@ from server.http import errors as http_errors
 from server.http import redact
 from server.http.guard import RequestGuard
 from server.limits import BodyLimit
-from server.routes import catalog, dashboard, episodes, jobs, outcome, ws
+from server.routes import catalog, dashboard, episodes, evaluations, jobs, outcome, ws
 from server.runner import JobRunner
 from server.service import BadField, Service
 from server.settings import Settings
@@ -63,7 +63,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
 
     app = FastAPI(title="MotorMind", version="0.1.0", description=DESCRIPTION, lifespan=lifespan)
     app.state.settings = settings
-    for router in (jobs.router, episodes.router, catalog.router, ws.router, outcome.router, dashboard.router):
+    for router in (jobs.router, evaluations.router, episodes.router, catalog.router, ws.router, outcome.router, dashboard.router):
         app.include_router(router)
 
     @app.exception_handler(NotFound)

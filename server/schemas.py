@@ -109,6 +109,8 @@ class JobOut(BaseModel):
          "episode_ids": ["a1", "a2", "a3"]}]})
 
     id: str
+    kind: Literal["batch", "evaluation"] = Field("batch", description=(
+        "`evaluation`: made by POST /evaluations (its summary at GET /evaluations/{id})"))
     status: JobStatus
     created_at: float
     updated_at: float
@@ -150,6 +152,8 @@ class EpisodeOut(BaseModel):
         None, description="who judged `success`: the task's predicate (simulation) or an operator (no predicate)")
     operator_outcome: dict[str, Any] | None = Field(
         None, description="an operator's judgement of an episode without a predicate: success, by (role), at (time)")
+    variant: dict[str, Any] | None = Field(None, description=(
+        "an evaluation episode's place in its specification: config, condition, suite, key, ablations, schedule"))
 
 
 class EventsPage(BaseModel):
@@ -206,3 +210,65 @@ class HealthOut(BaseModel):
     running: int
     max_concurrency: int
     auth: bool
+
+
+class EvaluationCreated(BaseModel):
+    """A queued evaluation: one job with one episode per configuration x condition x task x seed."""
+
+    model_config = ConfigDict(json_schema_extra={"examples": [
+        {"job": {"id": "3f2a9c0d1b2e4f56", "kind": "evaluation", "status": "queued", "created_at": 1.7e9,
+                 "updated_at": 1.7e9, "tasks": ["turn_on_the_stove"], "seeds": [0], "backend": {"name": "oracle"},
+                 "clock": None, "ablations": [], "progress": {"total": 2, "queued": 2}, "episode_ids": ["a1", "a2"]},
+         "episodes": 2, "skipped": []}]})
+
+    job: JobOut
+    episodes: int = Field(description="episodes the evaluation runs (its summary's `expected_episodes`)")
+    skipped: list[dict[str, str]] = Field(default=[], description=(
+        "(condition, task) pairs that do not apply, with the reason: a perturbation of a non-LIBERO task, a "
+        "variant out of range"))
+
+
+class EvaluationOut(BaseModel):
+    """An evaluation job and its summary, made from the stored episodes as `motormind eval` makes
+    summary.json: figures per task, suite, condition and overall for each configuration (Wilson
+    intervals, time score, failure taxonomy, model cost per role), `complete` false while episodes run."""
+
+    model_config = ConfigDict(json_schema_extra={"examples": [
+        {"job": {"id": "3f2a9c0d1b2e4f56", "kind": "evaluation", "status": "finished", "created_at": 1.7e9,
+                 "updated_at": 1.7e9, "tasks": ["turn_on_the_stove"], "seeds": [0], "backend": {"name": "oracle"},
+                 "clock": None, "ablations": [], "progress": {"total": 2, "finished": 2, "done": 2, "successes": 2,
+                                                              "success_rate": 1.0}, "episode_ids": ["a1", "a2"]},
+         "summary": {"version": 1, "spec": {"targets": ["turn_on_the_stove"], "conditions": ["base", "lan"]},
+                     "backend_label": "oracle", "oracle": True, "episodes": 2, "expected_episodes": 2,
+                     "complete": True, "skipped": [], "include_assisted": False,
+                     "groups": [{"level": "overall", "config": "full", "episodes": 2, "successes": 2,
+                                 "success_rate": 1.0, "interval": [0.342, 1.0]}], "control": []}}]})
+
+    job: JobOut
+    summary: dict[str, Any] = Field(description="the evaluation summary (server.evaluation.summary.summarize)")
+
+
+class EvaluationRecord(BaseModel):
+    """One ended episode of an evaluation as a flat record (the CLI's episodes.jsonl line): the
+    fields below and more (cost per role, failure marks, perturbation)."""
+
+    model_config = ConfigDict(extra="allow", json_schema_extra={"examples": [
+        {"key": "full/lan/turn_on_the_stove/0", "config": "full", "condition": "lan", "suite": "libero_goal",
+         "task": "turn_on_the_stove", "seed": 0, "episode_id": "a2", "success": True, "status": "finished",
+         "failure": None, "taxonomy": None, "outcome": "success", "wall_time_s": 6.1, "assisted": []}]})
+
+    key: str = Field(description="config/condition/task/seed")
+    config: str
+    condition: str
+    suite: str
+    task: str
+    seed: int
+    episode_id: str | None = None
+    success: bool
+    status: str | None = None
+    failure: str | None = None
+    taxonomy: str | None = Field(None, description="a failed episode's failure category (docs/taxonomy.md)")
+    outcome: str | None = None
+    wall_time_s: float = 0.0
+    assisted: list[str] = Field(default=[], description="operator help it had (left out of success unless "
+                                "the specification includes assisted episodes)")

@@ -5,16 +5,19 @@ from __future__ import annotations
 import hashlib
 import json
 import logging
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 from harness.status import TERMINAL_STATUSES
 from server import catalog
+from server.backend_spec import BackendSpec
 from server.bus import EventBus
 from server.errors import Conflict, NotFound
+from server.evaluation import stored
+from server.evaluation.spec import EvalSpec
 from server.runner import JobRunner
-from server.schemas import EpisodeOut, JobCreate, JobOut, Progress
+from server.schemas import EpisodeOut, EvaluationCreated, EvaluationOut, JobCreate, JobOut, Progress
 from server.settings import Settings
 from server.store import TERMINAL_EPISODE, EpisodeRow, JobRow, Store
 
@@ -31,19 +34,11 @@ class Service:
     bus: EventBus
     runner: JobRunner
     revision: str
+    records: stored.RecordCache = field(default_factory=stored.RecordCache)
 
     # ---- jobs ---------------------------------------------------------------------------
     def submit(self, body: JobCreate, idempotency_key: str | None) -> tuple[JobOut, bool]:
-        for name in ("replay_from", "record_to"):
-            value = getattr(body.backend, name)
-            if value is not None and not catalog.safe_relative(value):
-                raise BadField(("body", "backend", name), "must be a relative path inside the data directory")
-        if body.backend.name == "replay" and not body.backend.replay_from:
-            raise BadField(("body", "backend", "replay_from"), "the replay backend needs replay_from")
-        self._check_endpoint(body)
-        if body.backend.replay_from and not self.recording(body.backend.replay_from).is_file():
-            raise BadField(("body", "backend", "replay_from"),
-                           f"no recording {body.backend.replay_from!r} in the data directory's recordings")
+        self._check_backend(body.backend)
         spec = body.model_dump(mode="json")
         # Only the budgets the request set: an unset wall_clock_s must leave the task's own budget
         # (600 s for the online suites) in force, not the Budgets default.
@@ -62,13 +57,78 @@ class Service:
             self.runner.wake()
         return self.job(job.id), created
 
+    def submit_evaluation(self, spec: EvalSpec, idempotency_key: str | None) -> tuple[EvaluationCreated, bool]:
+        """Queue an evaluation as one job: an episode per configuration x condition x task x seed,
+        each with its variant. Returns the job with its episode count, and whether it was created now."""
+        self._check_backend(spec.backend)
+        fields = stored.job_fields(spec)
+        digest = hashlib.sha256(json.dumps({"evaluation": fields["evaluation"]}, sort_keys=True).encode()).hexdigest()
+        existing = self.store.job_by_key(idempotency_key) if idempotency_key is not None else None
+        if existing is not None and existing.request_hash != digest:
+            raise Conflict("this Idempotency-Key was used for a different request")
+        if existing is None:
+            jobs, skipped = spec.jobs()
+            if not jobs:
+                raise BadField(("body",), "this evaluation has no episode to run: no condition applies to its "
+                               f"tasks ({'; '.join(s['reason'] for s in skipped[:3])})")
+            self._check_size(len(jobs), "configurations x conditions x tasks x seeds")
+            fields["skipped"] = skipped
+            instructions: dict[tuple[str, str], str] = {}
+            episodes, variants = [], []
+            for j in jobs:
+                if (j.task, j.condition) not in instructions:
+                    instructions[(j.task, j.condition)] = catalog.instruction(j.task,
+                                                                              stored.perturb_for(j.task, j.condition))
+                episodes.append((j.task, j.seed, instructions[(j.task, j.condition)]))
+                variants.append(stored.variant(j, spec.config(j.config)))
+            row, created = self.store.create_job(fields, episodes, idempotency_key, digest, variants)
+            if created:
+                self.runner.wake()
+        else:
+            row, created = existing, False
+        job = self.job(row.id)
+        return EvaluationCreated(job=job, episodes=job.progress.total, skipped=row.spec.get("skipped") or []), created
+
+    def evaluation_row(self, job_id: str) -> JobRow:
+        row = self.store.get_job(job_id)
+        if row is None or not stored.is_evaluation(row):
+            raise NotFound(f"no evaluation {job_id!r}" + ("" if row is None else
+                                                          f" (a plain job: GET /jobs/{job_id})"))
+        return row
+
+    def evaluation(self, job_id: str) -> EvaluationOut:
+        """The job and its summary from the store: the object `motormind eval` writes to
+        summary.json for the same episodes; those not yet ended are not in it (`complete` false)."""
+        row = self.evaluation_row(job_id)
+        summary, _ = stored.summary(row, self.store.latest_attempts(job_id), stored.read_events_from(self.store),
+                                    self.records)
+        return EvaluationOut(job=self.job(job_id), summary=summary)
+
+    def evaluation_records(self, job_id: str) -> list[dict[str, Any]]:
+        """The records of the evaluation's ended episodes (latest attempts), by key."""
+        self.evaluation_row(job_id)
+        return stored.records(self.store.latest_attempts(job_id), stored.read_events_from(self.store), self.records)
+
     def recording(self, name: str) -> Path:
         """Where a request's recording name lives (the worker resolves it the same way)."""
         return self.settings.data_dir.resolve() / "recordings" / name
 
-    def _check_endpoint(self, body: JobCreate) -> None:
+    def _check_backend(self, backend: BackendSpec) -> None:
+        """A job's backend: recordings inside the data directory and present, a configured endpoint."""
+        for name in ("replay_from", "record_to"):
+            value = getattr(backend, name)
+            if value is not None and not catalog.safe_relative(value):
+                raise BadField(("body", "backend", name), "must be a relative path inside the data directory")
+        if backend.name == "replay" and not backend.replay_from:
+            raise BadField(("body", "backend", "replay_from"), "the replay backend needs replay_from")
+        self._check_endpoint(backend)
+        if backend.replay_from and not self.recording(backend.replay_from).is_file():
+            raise BadField(("body", "backend", "replay_from"),
+                           f"no recording {backend.replay_from!r} in the data directory's recordings")
+
+    def _check_endpoint(self, spec: BackendSpec) -> None:
         """A job names a configured endpoint and one of its models; it never gives a URL."""
-        spec, loc = body.backend, ("body", "backend")
+        loc = ("body", "backend")
         if spec.base_url is not None:
             raise BadField((*loc, "base_url"), "a job names one of the server's model endpoints (GET /backends), "
                            "never a URL: the server sends its keys only to endpoints it is configured with")
@@ -88,10 +148,10 @@ class Service:
                 raise BadField((*loc, field), f"model {model!r} is not allowed on endpoint {endpoint.name!r}; "
                                f"allowed: {', '.join(endpoint.models)}")
 
-    def _check_size(self, n: int) -> None:
+    def _check_size(self, n: int, product: str = "tasks x seeds") -> None:
         per_job, queued_max = self.settings.max_episodes_per_job, self.settings.max_queued_episodes
         if n > per_job:
-            raise BadField(("body",), f"a job may hold at most {per_job} episodes (tasks x seeds); this one has {n}")
+            raise BadField(("body",), f"a job may hold at most {per_job} episodes ({product}); this one has {n}")
         queued = self.store.count_queued()
         if queued + n > queued_max:
             raise BadField(("body",), f"at most {queued_max} queued episodes over all jobs: {queued} are queued "
@@ -118,7 +178,8 @@ class Service:
         successes = counts.get("success", 0)
         progress = Progress(total=total, done=done, successes=successes, superseded=counts.get("superseded", 0),
                             success_rate=round(successes / done, 4) if done else None, **by_status)
-        return JobOut(id=row.id, status=row.status, created_at=row.created_at,  # type: ignore[arg-type]
+        return JobOut(id=row.id, kind="evaluation" if stored.is_evaluation(row) else "batch",
+                      status=row.status, created_at=row.created_at,  # type: ignore[arg-type]
                       updated_at=row.updated_at, tasks=spec.get("tasks", []), seeds=spec.get("seeds", []),
                       backend=spec.get("backend", {}), clock=spec.get("clock"),
                       ablations=spec.get("ablations", []), perturb=spec.get("perturb"), progress=progress,
@@ -161,7 +222,7 @@ class Service:
                           worker_pid=row.worker_pid if row.status == "running" else None,
                           outcome_source=summary.get("outcome_source") or ("predicate" if summary.get("predicate")
                                                                            else None),
-                          operator_outcome=summary.get("operator_outcome"))
+                          operator_outcome=summary.get("operator_outcome"), variant=row.variant)
 
     def set_outcome(self, episode_id: str, success: bool, by: str = "operator") -> None:
         """Record an operator's judgement of an ended episode that has no success predicate (a real

@@ -13,7 +13,7 @@ import re
 from dataclasses import dataclass
 from typing import Any, Literal
 
-from pydantic import BaseModel, ConfigDict, Field, StrictInt, field_validator, model_validator
+from pydantic import BaseModel, ConfigDict, Field, StrictInt, field_serializer, field_validator, model_validator
 
 from harness.config import ABLATIONS, Ablation, Budgets, Schedule
 from server.backend_spec import BackendSpec
@@ -95,6 +95,12 @@ class EvalSpec(BaseModel):
     include_assisted: bool = Field(default=False, description=(
         "count operator-assisted episodes (prompt change, stop, outcome marked) in success; by default they "
         "are flagged and left out of the success figures"))
+
+    @field_serializer("budgets")
+    def _only_set_budgets(self, v: Budgets | None) -> dict[str, Any] | None:
+        # Only the budgets given: a wall-clock budget left unset must leave a task's own (600 s for
+        # the online suites) in force after the spec crosses a process boundary as JSON.
+        return None if v is None else v.model_dump(mode="json", exclude_unset=True)
 
     @field_validator("targets")
     @classmethod

@@ -53,6 +53,22 @@ def exit_reason(code: int | None) -> str:
     return f"worker process exited with code {code} before reporting a result"
 
 
+def episode_worker_spec(ep: EpisodeRow, spec: dict[str, Any], data_dir: str) -> dict[str, Any]:
+    """What the worker runs for `ep` of the job whose stored spec is `spec`: the job's perturb and
+    ablations, or for an evaluation episode its variant's (its condition on a LIBERO task, its
+    configuration's ablations and schedule); backend, clock and budgets are the job's."""
+    config: dict[str, Any] = {"ablations": list(spec.get("ablations") or []), "budgets": spec.get("budgets") or {}}
+    perturb = spec.get("perturb")
+    if ep.variant is not None:
+        from server.evaluation.stored import perturb_for
+
+        perturb = perturb_for(ep.task, str(ep.variant["condition"]))
+        config["ablations"] = list(ep.variant.get("ablations") or [])
+        config["schedule"] = ep.variant.get("schedule") or "concurrent"
+    return {"episode_id": ep.id, "task": ep.task, "seed": ep.seed, "clock": spec.get("clock"), "perturb": perturb,
+            "backend": spec.get("backend") or {"name": "oracle"}, "data_dir": data_dir, "config": config}
+
+
 class JobRunner:
     def __init__(self, store: Store, publish: Publish, max_concurrency: int, frame_min_interval_s: float = 0.5,
                  data_dir: str = ".motormind", endpoints: Sequence[ModelEndpoint] = ()) -> None:
@@ -171,12 +187,7 @@ class JobRunner:
 
     def _launch(self, ep: EpisodeRow) -> None:
         job = self.store.get_job(ep.job_id)
-        spec = dict(job.spec if job else {})
-        worker_spec: dict[str, Any] = {"episode_id": ep.id, "task": ep.task, "seed": ep.seed, "clock": spec.get("clock"),
-                       "perturb": spec.get("perturb"),
-                       "backend": spec.get("backend") or {"name": "oracle"},
-                       "data_dir": self.data_dir,
-                       "config": {"ablations": list(spec.get("ablations") or []), "budgets": spec.get("budgets") or {}}}
+        worker_spec = episode_worker_spec(ep, dict(job.spec if job else {}), self.data_dir)
         endpoint = self._endpoint(worker_spec["backend"])
         if endpoint is not None:
             worker_spec["endpoint"] = endpoint  # URL and key, from the configuration; never stored

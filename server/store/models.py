@@ -61,6 +61,9 @@ class EpisodeRow(Base):
     ended_at: Mapped[float | None] = mapped_column(Float, nullable=True)
     worker_pid: Mapped[int | None] = mapped_column(Integer, nullable=True)
     last_seq: Mapped[int] = mapped_column(Integer, nullable=False, default=-1)
+    variant: Mapped[dict[str, Any] | None] = mapped_column(JSON, nullable=True)
+    """An evaluation episode's variant: {config, condition, suite, key, ablations, schedule}; None
+    for a plain job's episode (the job's own perturb and ablations apply)."""
 
 
 class EventRow(Base):

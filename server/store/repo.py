@@ -34,8 +34,12 @@ class Store:
 
     # ---- jobs ---------------------------------------------------------------------------
     def create_job(self, spec: dict[str, Any], episodes: Sequence[tuple[str, int, str]],
-                   idempotency_key: str | None, request_hash: str) -> tuple[JobRow, bool]:
-        """Insert a job and its queued episodes; with a known key return the existing job instead."""
+                   idempotency_key: str | None, request_hash: str,
+                   variants: Sequence[dict[str, Any] | None] | None = None) -> tuple[JobRow, bool]:
+        """Insert a job and its queued episodes (task, seed, instruction), each with its evaluation
+        variant when `variants` is given; with a known key return the existing job instead."""
+        if variants is not None and len(variants) != len(episodes):
+            raise ValueError(f"{len(variants)} variants for {len(episodes)} episodes")
         if idempotency_key is not None:
             existing = self.job_by_key(idempotency_key)
             if existing is not None:
@@ -50,7 +54,7 @@ class Store:
                 for i, (task, seed, instruction) in enumerate(episodes):
                     s.add(EpisodeRow(id=new_id(), job_id=job.id, idx=i, attempt=0, task=task, seed=seed,
                                      instruction=instruction, status="queued", failure_detail="",
-                                     created_at=now, last_seq=-1))
+                                     created_at=now, last_seq=-1, variant=variants[i] if variants else None))
         except IntegrityError:
             if idempotency_key is None:
                 raise
@@ -139,6 +143,17 @@ class Store:
             if status:
                 q = q.where(EpisodeRow.status == status)
             return list(s.scalars(q.limit(limit).offset(offset)))
+
+    def latest_attempts(self, job_id: str) -> list[EpisodeRow]:
+        """The job's episodes, one per index (its latest attempt: a re-run supersedes the
+        interrupted one), in batch order."""
+        latest = (select(EpisodeRow.idx, func.max(EpisodeRow.attempt).label("attempt"))
+                  .where(EpisodeRow.job_id == job_id).group_by(EpisodeRow.idx).subquery())
+        with self.session() as s:
+            q = (select(EpisodeRow).join(latest, (latest.c.idx == EpisodeRow.idx)
+                                         & (latest.c.attempt == EpisodeRow.attempt))
+                 .where(EpisodeRow.job_id == job_id).order_by(EpisodeRow.idx))
+            return list(s.scalars(q))
 
     def latest_episodes(self, limit: int) -> list[EpisodeRow]:
         """The most recently created episodes, newest first."""
@@ -230,7 +245,7 @@ class Store:
                     if not newer:
                         s.add(EpisodeRow(id=new_id(), job_id=job_id, idx=ep.idx, attempt=ep.attempt + 1, task=ep.task,
                                          seed=ep.seed, instruction=ep.instruction, status="queued",
-                                         failure_detail="", created_at=now, last_seq=-1))
+                                         failure_detail="", created_at=now, last_seq=-1, variant=ep.variant))
             s.execute(update(JobRow).where(JobRow.id == job_id).values(status="queued", updated_at=now))
             s.flush()
             return s.scalar(select(func.count()).where(EpisodeRow.job_id == job_id,
@@ -251,13 +266,17 @@ class Store:
                 s.execute(update(EpisodeRow).where(EpisodeRow.id == ep_id, EpisodeRow.last_seq < seq)
                           .values(last_seq=seq))
 
-    def events(self, episode_id: str, since: int = 0, limit: int = 1000) -> list[Event]:
-        """Stored events with `seq >= since`, in order, typed (rows of an older schema upgraded)."""
+    def events(self, episode_id: str, since: int = 0, limit: int = 1000,
+               skip_kinds: Iterable[str] = ()) -> list[Event]:
+        """Stored events with `seq >= since`, in order, typed (rows of an older schema upgraded);
+        without the kinds in `skip_kinds`."""
+        skip = list(skip_kinds)
         with self.session() as s:
-            q = (select(EventRow).where(EventRow.episode_id == episode_id, EventRow.seq >= since)
-                 .order_by(EventRow.seq).limit(limit))
+            q = select(EventRow).where(EventRow.episode_id == episode_id, EventRow.seq >= since)
+            if skip:
+                q = q.where(EventRow.kind.not_in(skip))
             out: list[Event] = []
-            for r in s.scalars(q):
+            for r in s.scalars(q.order_by(EventRow.seq).limit(limit)):
                 try:
                     out.append(parse_event({"schema_version": r.schema_version, "episode_id": r.episode_id,
                                             "seq": r.seq, "t_wall": r.t_wall, "t_sim": r.t_sim, "kind": r.kind,
@@ -269,6 +288,16 @@ class Store:
                         f"cannot be read by this version: {first[0] if first else type(err).__name__}; events before "
                         f"it are readable with limit={r.seq - since}", r.seq) from None
             return out
+
+    def all_events(self, episode_id: str, skip_kinds: Iterable[str] = (), page: int = 5000) -> list[Event]:
+        """An episode's whole stored log, in order, without the kinds in `skip_kinds`."""
+        skip = list(skip_kinds)
+        out: list[Event] = []
+        while True:
+            rows = self.events(episode_id, out[-1].seq + 1 if out else 0, page, skip)
+            out.extend(rows)
+            if len(rows) < page:
+                return out
 
     def add_frame(self, episode_id: str, seq: int, camera: str, t_sim: float, jpeg: bytes) -> None:
         with self.session() as s, s.begin():

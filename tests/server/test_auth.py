@@ -13,10 +13,10 @@ from tests.server.live import TASK, Live, in_process, live_server
 from tests.server.wsclient import collect, open_ws
 
 OP, VIEW = "op-secret-token", "viewer-secret-token"
-OPERATOR_ONLY = {("POST", "/jobs"), ("POST", "/jobs/{job_id}/resume"), ("POST", "/episodes/{episode_id}/prompt"),
+OPERATOR_ONLY = {("POST", "/jobs"), ("POST", "/evaluations"), ("POST", "/jobs/{job_id}/resume"), ("POST", "/episodes/{episode_id}/prompt"),
                  ("POST", "/episodes/{episode_id}/outcome")}
 PUBLIC = {("GET", "/health")}
-BODIES = {"/jobs": {"tasks": [TASK], "seeds": [0]}, "/episodes/{episode_id}/prompt": {"instruction": "stop"},
+BODIES = {"/jobs": {"tasks": [TASK], "seeds": [0]}, "/evaluations": {"targets": [TASK], "seeds": [0]}, "/episodes/{episode_id}/prompt": {"instruction": "stop"},
           "/episodes/{episode_id}/outcome": {"success": True}}
 
 
@@ -35,7 +35,7 @@ def live(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Live]:
 def _routes(app: TestClient) -> list[tuple[str, str]]:
     paths = app.get("/openapi.json").json()["paths"]
     out = [(m.upper(), p) for p, ops in paths.items() for m in ops]
-    assert len(out) == 16
+    assert len(out) == 20
     return out
 
 

@@ -115,3 +115,17 @@ def test_summary_figures_from_records() -> None:
     counted_in = summarize(spec.model_copy(update={"include_assisted": True}), records)
     lan_all = group(counted_in, "condition", config="full", condition="lan")
     assert lan_all is not None and (lan_all["episodes"], lan_all["successes"]) == (4, 2)
+
+
+def test_a_partial_budget_survives_the_json_round_trip() -> None:
+    """Only the budgets given cross to the worker: the task's own wall-clock budget stays in force."""
+    from harness.config import Budgets
+    from server.evaluation.episode import episode_config
+
+    spec = EvalSpec(targets=["shift_receiver_ketchup_tray"], budgets=Budgets(attempts_per_subgoal=5))
+    again = EvalSpec.model_validate(spec.model_dump(mode="json"))
+    assert again.budgets is not None and again.budgets.model_fields_set == {"attempts_per_subgoal"}
+    jobs, _ = again.jobs()
+    config = episode_config(again, jobs[0])
+    assert config.budgets.attempts_per_subgoal == 5
+    assert "wall_clock_s" not in config.budgets.model_fields_set
