@@ -7,6 +7,12 @@ cd "$(dirname "$0")/.."
 PY=${PYTHON:-python3}
 VENV=.venv
 APT_PACKAGES=(libegl1 libegl-mesa0 libgl1 libgl1-mesa-dri libgles2 libosmesa6)
+# Optional extras beyond the default set (dev, ray, xarm): MOTORMIND_EXTRAS=realsense adds pyrealsense2
+# and the USB library it needs.
+EXTRAS="dev,ray,xarm"
+case ",${MOTORMIND_EXTRAS:-}," in
+  *,realsense,*) APT_PACKAGES+=(libusb-1.0-0); EXTRAS="$EXTRAS,realsense" ;;
+esac
 
 need_apt=()
 for pkg in "${APT_PACKAGES[@]}"; do
@@ -26,10 +32,10 @@ if [ ! -x "$VENV/bin/python" ]; then
 fi
 
 stamp="$VENV/.motormind-installed"
-want=$(cat pyproject.toml scripts/setup.sh | sha256sum | cut -d' ' -f1)
+want=$( (cat pyproject.toml scripts/setup.sh; echo "$EXTRAS") | sha256sum | cut -d' ' -f1)
 if [ ! -f "$stamp" ] || [ "$(cat "$stamp")" != "$want" ]; then
   echo "setup: installing MotorMind and its dependencies into $VENV"
   "$VENV/bin/python" -m pip install -q --upgrade pip
-  "$VENV/bin/python" -m pip install -q -e ".[dev,ray]"
+  "$VENV/bin/python" -m pip install -q -e ".[$EXTRAS]"
   echo "$want" > "$stamp"
 fi
