@@ -5,6 +5,7 @@ Implementations live in `hardware/cameras/` (RealSense, OpenCV); tests use `Stat
 
 from __future__ import annotations
 
+import math
 import time
 from dataclasses import dataclass
 from typing import Protocol, runtime_checkable
@@ -39,6 +40,11 @@ class CameraSource(Protocol):
     - `capture()` returns the newest frame, blocking at most about one frame period; it raises a
       `hardware.errors.HardwareError` when the device fails. It may be called from any thread,
       one call at a time.
+    - `capture_after(t_wall, timeout_s)` returns the first frame stamped after `t_wall`
+      (`time.time()` seconds), waiting up to `timeout_s` and raising a `HardwareError` (the
+      cameras' `FrameTimeout`) when none comes: frames a decision is made on are taken after the
+      robot settled, so the adapter's `observe()` after a motion asks for one exposed after the
+      motion ended.
     - `close()` releases the device; idempotent.
     """
 
@@ -47,6 +53,8 @@ class CameraSource(Protocol):
     def model(self) -> CameraModel: ...
 
     def capture(self) -> CapturedImage: ...
+
+    def capture_after(self, t_wall: float, timeout_s: float = 1.0) -> CapturedImage: ...
 
     def close(self) -> None: ...
 
@@ -67,6 +75,11 @@ class StaticImageSource:
 
     def capture(self) -> CapturedImage:
         return CapturedImage(self._rgb, time.time())
+
+    def capture_after(self, t_wall: float, timeout_s: float = 1.0) -> CapturedImage:
+        """The image, stamped now (always after `t_wall` unless `t_wall` is in the future, when the
+        stamp is just after it: a static camera has a frame for every instant)."""
+        return CapturedImage(self._rgb, max(time.time(), math.nextafter(t_wall, math.inf)))
 
     def close(self) -> None:
         pass

@@ -77,6 +77,10 @@ class ArmConfig(BaseModel):
     poll_s: float = Field(default=0.05, gt=0.0, le=0.05)  # the Robot contract: sub-steps of at most 50 ms
     deadline_factor: float = Field(default=2.0, ge=1.0)
     deadline_margin_s: float = Field(default=3.0, gt=0.0)
+    # TESTING ONLY: `fake = true` makes the service's worker (`motormind serve --robot xarm:CONFIG`) drive
+    # hardware.xarm.FakeXArmAPI (pure-Python motion) and StaticImageSource cameras instead of the arm at
+    # `ip`, so the real-robot path runs in tests without an arm. Never set it on a config for a real arm.
+    fake: bool = False
 
     @model_validator(mode="after")
     def _check(self) -> ArmConfig:
@@ -105,7 +109,9 @@ class GripperConfig(BaseModel):
 
 
 class CameraConfig(BaseModel):
-    """One camera; `driver` names an implementation in `hardware/cameras`, `options` its own settings."""
+    """One camera; `driver` names an implementation in `hardware/cameras`, `options` its own settings,
+    `calibration` its own hand-eye file (`motormind calibrate --out`; relative to the config file):
+    base <- camera for a fixed camera, flange <- camera for a wrist camera."""
 
     model_config = _FROZEN
     name: str = Field(min_length=1)
@@ -115,16 +121,30 @@ class CameraConfig(BaseModel):
     height: int = Field(default=480, gt=0)
     fps: int = Field(default=30, gt=0)
     mounted: Literal["fixed", "wrist"] = "fixed"
+    calibration: Path | None = None
     options: dict[str, str | int | float | bool] = Field(default_factory=dict)
 
 
+HAND_EYE_MOVED = ("[calibration] hand_eye is no longer read: each camera has its own calibration file now. "
+                  "Move it to the camera it belongs to, e.g. [[cameras]] name = \"wrist\" ... "
+                  "calibration = \"calibration/wrist.json\" (one `motormind calibrate --out` file per camera), "
+                  "and delete hand_eye")
+
+
 class CalibrationPaths(BaseModel):
-    """Where the calibration results live (written by hardware/calibration)."""
+    """Shared calibration data (written by hardware/calibration). The hand-eye results are per
+    camera (`CameraConfig.calibration`); an old config's `hand_eye` key is refused with how to move it."""
 
     model_config = _FROZEN
     intrinsics: Path | None = None
     extrinsics: Path | None = None
-    hand_eye: Path | None = None
+
+    @model_validator(mode="before")
+    @classmethod
+    def _moved(cls, data: Any) -> Any:
+        if isinstance(data, dict) and "hand_eye" in data:
+            raise ValueError(HAND_EYE_MOVED)
+        return data
 
 
 class HardwareConfig(BaseModel):
@@ -161,9 +181,12 @@ class HardwareConfig(BaseModel):
 
     def resolved(self, base: Path) -> HardwareConfig:
         """This config with relative calibration paths made relative to `base` (the file's folder)."""
-        paths = {k: (base / v if v is not None and not v.is_absolute() else v)
-                 for k, v in self.calibration.model_dump().items()}
-        return self.model_copy(update={"calibration": CalibrationPaths(**paths)})
+        def at(v: Path | None) -> Path | None:
+            return base / v if v is not None and not v.is_absolute() else v
+
+        paths = {k: at(v) for k, v in self.calibration.model_dump().items()}
+        cameras = tuple(c.model_copy(update={"calibration": at(c.calibration)}) for c in self.cameras)
+        return self.model_copy(update={"calibration": CalibrationPaths(**paths), "cameras": cameras})
 
 
 SUFFIXES = (".toml", ".yaml", ".yml")

@@ -46,8 +46,10 @@ def create_app(settings: Settings | None = None) -> FastAPI:
                         interrupted, jobs_waiting)
         bus = EventBus(settings.ws_max_pending)
         bus.bind(asyncio.get_running_loop())
-        runner = JobRunner(store, bus.publish_threadsafe, settings.max_concurrency, settings.frame_min_interval_s,
-                           str(settings.data_dir.resolve()), endpoints=settings.endpoints)
+        robot = settings.robot_spec()
+        concurrency = settings.max_concurrency if robot is None else min(1, settings.max_concurrency)  # one arm
+        runner = JobRunner(store, bus.publish_threadsafe, concurrency, settings.frame_min_interval_s,
+                           str(settings.data_dir.resolve()), endpoints=settings.endpoints, robot=robot)
         app.state.service = Service(settings, store, bus, runner, revision)
         app.state.dashboard = (await run_in_threadpool(start_dashboard, app.state.service, asyncio.get_running_loop())
                                if settings.dashboard else None)

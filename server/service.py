@@ -5,6 +5,7 @@ from __future__ import annotations
 import hashlib
 import json
 import logging
+import threading
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -35,9 +36,16 @@ class Service:
     runner: JobRunner
     revision: str
     records: stored.RecordCache = field(default_factory=stored.RecordCache)
+    _arm_lock: threading.Lock = field(default_factory=threading.Lock)
 
     # ---- jobs ---------------------------------------------------------------------------
     def submit(self, body: JobCreate, idempotency_key: str | None) -> tuple[JobOut, bool]:
+        if self.settings.arm_config is None:
+            return self._submit(body, idempotency_key)
+        with self._arm_lock:  # the real arm is one resource: check and queue in one step
+            return self._submit(body, idempotency_key)
+
+    def _submit(self, body: JobCreate, idempotency_key: str | None) -> tuple[JobOut, bool]:
         self._check_backend(body.backend)
         spec = body.model_dump(mode="json")
         # Only the budgets the request set: an unset wall_clock_s must leave the task's own budget
@@ -51,15 +59,41 @@ class Service:
             if existing is not None:
                 return self.job(existing.id), False
         self._check_size(len(body.tasks) * len(body.seeds))
+        if self.settings.arm_config is not None:
+            self._check_arm(body)
         episodes = [(task, seed, catalog.instruction(task, body.perturb)) for task in body.tasks for seed in body.seeds]
         job, created = self.store.create_job(spec, episodes, idempotency_key, digest)
         if created:
             self.runner.wake()
         return self.job(job.id), created
 
+    def _check_arm(self, body: JobCreate) -> None:
+        """A real-robot launch: one episode, no simulator backend, the arm free and cleared by the operator."""
+        from server.runner.needs_clear import NeedsClear
+
+        if len(body.tasks) * len(body.seeds) != 1:
+            raise BadField(("body",), "the real arm runs one episode per launch (one task, one seed): the operator "
+                           "resets the scene and marks each outcome (POST /episodes/{id}/outcome)")
+        if body.backend.name == "oracle" or (body.backend.name not in ("openai", "replay")
+                                             and registry_is_oracle(body.backend.name)):
+            raise BadField(("body", "backend", "name"), "the oracle reads simulator state: a real-robot episode "
+                           "needs a model backend (openai or replay)")
+        held = NeedsClear(self.settings.data_dir.resolve()).message(str(self.settings.arm_config))
+        if held:
+            raise Conflict(held)
+        busy = [w.episode_id for w in self.runner.running_workers()] or \
+            [e.id for e in self.store.list_episodes(status="running", limit=1)]
+        queued = self.store.count_queued()
+        if busy or queued:
+            what = f"episode {busy[0]} is running" if busy else f"{queued} episode(s) are queued"
+            raise Conflict(f"the real arm runs one episode at a time and {what}: wait for it to end "
+                           "(or stop it) before launching another")
+
     def submit_evaluation(self, spec: EvalSpec, idempotency_key: str | None) -> tuple[EvaluationCreated, bool]:
         """Queue an evaluation as one job: an episode per configuration x condition x task x seed,
         each with its variant. Returns the job with its episode count, and whether it was created now."""
+        if self.settings.arm_config is not None:
+            raise Conflict("evaluations run on the simulator; this server drives the real arm (--robot xarm:...)")
         self._check_backend(spec.backend)
         fields = stored.job_fields(spec)
         digest = hashlib.sha256(json.dumps({"evaluation": fields["evaluation"]}, sort_keys=True).encode()).hexdigest()
@@ -247,6 +281,13 @@ class Service:
         latency = ack.get("latency_s")
         return {"episode_id": episode_id, "command": kind, "delivered": bool(ack.get("ok")),
                 "latency_ms": None if latency is None else round(latency * 1000, 3), "error": ack.get("error")}
+
+
+def registry_is_oracle(name: str) -> bool:
+    from harness.vlm import registry
+
+    catalog.load_backends()
+    return bool(registry.info(name).is_oracle)
 
 
 class BadField(ValueError):

@@ -40,6 +40,16 @@ class Settings(BaseSettings):
     endpoints: list[ModelEndpoint] = Field(default_factory=list, description="model endpoints jobs may name "
                                            "(JSON list; see server/endpoints.py)")
     endpoints_file: Path | None = Field(default=None, description="TOML or JSON file of model endpoints")
+    robot: str = Field(default="sim", description="what episodes run on: 'sim' (MuJoCo) or 'xarm:CONFIG' (the real "
+                       "xArm6 of a hardware config file: one episode at a time, the operator marks outcomes)")
+
+    @field_validator("robot")
+    @classmethod
+    def _robot(cls, v: str) -> str:
+        kind, sep, path = v.partition(":")
+        if v == "sim" or (kind == "xarm" and sep and path.strip()):
+            return v
+        raise ValueError(f"expected 'sim' or 'xarm:CONFIG' (a hardware config file), got {v!r}")
 
     @field_validator("operator_token", "viewer_token")
     @classmethod
@@ -59,6 +69,16 @@ class Settings(BaseSettings):
     @property
     def db_url(self) -> str:
         return self.db or f"sqlite:///{(self.data_dir / 'motormind.db').resolve()}"
+
+    @property
+    def arm_config(self) -> Path | None:
+        """The real arm's hardware config file (`--robot xarm:CONFIG`), None on the simulator."""
+        return Path(self.robot.partition(":")[2]).resolve() if self.robot.startswith("xarm:") else None
+
+    def robot_spec(self) -> dict[str, str] | None:
+        """What the workers are told to run on: None (the simulator) or the real arm's config."""
+        config = self.arm_config
+        return None if config is None else {"kind": "xarm", "config": str(config)}
 
     @property
     def auth_enabled(self) -> bool:

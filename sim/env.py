@@ -1,5 +1,9 @@
 """TaskEnv: one task, one seeded scene, one SimRobot, and the judge of the task's predicate.
 
+`robot_factory` puts another `Robot` over the SimRobot for the harness to drive (`--robot
+xarm-sim`: the xArm adapter on a fake controller that this simulation moves); the predicate,
+interventions and the oracle keep reading the simulation.
+
 This is what `motormind run` and the service's worker processes use to run an episode.
 """
 
@@ -16,7 +20,7 @@ from harness.episode import Episode, FrameSink
 from harness.events import BodyPose, EventSink, InterventionPayload, ScenePosesPayload
 from harness.geometry import rpy_to_matrix
 from harness.operator import OperatorChannel
-from harness.robot import CancelToken, WaitStep
+from harness.robot import CancelToken, Robot, WaitStep
 from harness.vlm.protocol import VLM
 from sim.armsim import CONTROL_DT
 from sim.cameras import CAMERAS_ENV
@@ -82,7 +86,8 @@ def judge(snap: WorldSnapshot, goal: Goal) -> GoalCheck:
 class TaskEnv:
     """Builds the task's scene for a seed; runs episodes; judges success by the predicate."""
 
-    def __init__(self, task: TaskSpec, seed: int, clock: Clock = "paused", depth: bool = False) -> None:
+    def __init__(self, task: TaskSpec, seed: int, clock: Clock = "paused", depth: bool = False,
+                 robot_factory: Callable[[SimRobot], Robot] | None = None) -> None:
         if seed < 0:
             raise ValueError(f"seed must be non-negative, got {seed}")
         self.task = task
@@ -96,7 +101,15 @@ class TaskEnv:
                             environment=task.environment, belt=belt)
         self.conveyor = Conveyor(belt) if belt is not None else None
         self.robot = SimRobot(scene, clock=clock, depth=depth, cameras=task_cameras(task))
-        home = self.robot.state()
+        # The Robot the harness drives: the SimRobot itself, or what `robot_factory` builds over it
+        # (e.g. the xArm adapter on a fake controller moved by this simulation). The predicate,
+        # the interventions and the oracle read `self.robot`, the simulation, either way.
+        try:
+            self.actor: Robot = self.robot if robot_factory is None else robot_factory(self.robot)
+        except BaseException:
+            self.robot.close()
+            raise
+        home = self.actor.state()
         self.home_pos_mm, self.home_rpy_deg = home.tool_pos_mm, home.tool_rpy_deg
 
     def __enter__(self) -> TaskEnv:
@@ -106,6 +119,8 @@ class TaskEnv:
         self.close()
 
     def close(self) -> None:
+        if self.actor is not self.robot:
+            self.actor.close()
         self.robot.close()
 
     def oracle(self, noise: OracleNoise | None = None, mode: OracleMode = "perception") -> OracleVLM:
@@ -144,8 +159,8 @@ class TaskEnv:
         config = episode_config(config or EpisodeConfig(), self.task)
         backend = backend or self.oracle()
         operator = operator or OperatorChannel()
-        controller = Controller(self.robot, config.envelope, self.home_pos_mm, self.home_rpy_deg)
-        episode = Episode(self.robot, backend, self.goal.instruction, config, episode_id=episode_id, sinks=sinks,
+        controller = Controller(self.actor, config.envelope, self.home_pos_mm, self.home_rpy_deg)
+        episode = Episode(self.actor, backend, self.goal.instruction, config, episode_id=episode_id, sinks=sinks,
                           operator=operator, controller=controller, frame_sink=frame_sink, progress=progress,
                           sim_clock=self.robot.sim_time, per_role=per_role, monitor_period_s=monitor_period_s)
         tracker = make_tracker(self.task, self.seed, on_fire=lambda fired: self._on_fire(fired, episode, operator))

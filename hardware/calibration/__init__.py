@@ -4,7 +4,7 @@ calibration is accepted or refused by, the result file, and its conversion into 
 `CameraModel`. `docs/calibration.md` is the procedure."""
 
 from hardware.calibration.board import DEFAULT_BOARD, BoardSpec
-from hardware.calibration.camera_model import calibrated_source, camera_model, load_camera_model, tool_matrix
+from hardware.calibration.camera_model import calibrated_source, camera_model, flange_of, load_camera_model
 from hardware.calibration.dataset import read_images, read_poses, write_poses
 from hardware.calibration.detect import BoardDetector, BoardView, board_pose, solve_intrinsics
 from hardware.calibration.errors import CalibrationError, CalibrationRejected
@@ -18,5 +18,5 @@ __all__ = [
     "DEFAULT_BOARD", "METHODS", "MODES", "BoardDetector", "BoardSpec", "BoardView", "CalibrationError",
     "CalibrationRejected", "CalibrationReport", "CalibrationResult", "Figures", "SyntheticSet", "Thresholds",
     "board_pose", "calibrate", "calibrated_source", "camera_model", "load_camera_model", "make_synthetic", "read_images", "read_poses",
-    "solve", "solve_all", "solve_intrinsics", "tool_matrix", "write_poses", "write_synthetic",
+    "solve", "solve_all", "solve_intrinsics", "flange_of", "write_poses", "write_synthetic",
 ]

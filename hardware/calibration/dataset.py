@@ -1,11 +1,17 @@
 """The capture files `motormind calibrate` reads: a poses file and a folder of images.
 
-poses file (JSON), one entry per image, the tool pose as the robot reported it when the image was taken
-(the same frame and convention as `RobotState.tool_pos_mm` / `tool_rpy_deg`: base frame, mm,
-fixed-axis X-Y-Z roll/pitch/yaw in degrees) or as a 4x4 base <- tool matrix in mm:
+poses file (JSON), one entry per image: the FLANGE pose (base <- flange, never the TCP pose; the
+hand-eye result then stays valid when the tool offset changes) when the image was taken, as the
+measured joints (`joints_deg`, six SDK angles: the pose is their forward kinematics,
+`hardware.xarm.kinematics.flange_matrix`), as a position + fixed-axis X-Y-Z roll/pitch/yaw
+(`flange_pos_mm`, `flange_rpy_deg`: base frame, mm, degrees; what `get_position` reports with the
+TCP offset set to zero), or as a 4x4 base <- flange matrix in mm:
 
-    {"poses": [{"image": "pose_000.png", "tool_pos_mm": [x, y, z], "tool_rpy_deg": [r, p, y]},
-               {"image": "pose_001.png", "matrix": [[...], [...], [...], [0, 0, 0, 1]]}, ...]}
+    {"poses": [{"image": "pose_000.png", "joints_deg": [j1, j2, j3, j4, j5, j6]},
+               {"image": "pose_001.png", "flange_pos_mm": [x, y, z], "flange_rpy_deg": [r, p, y]},
+               {"image": "pose_002.png", "matrix": [[...], [...], [...], [0, 0, 0, 1]]}, ...]}
+
+The older keys `tool_pos_mm` / `tool_rpy_deg` are read as the same flange pose.
 
 images folder: those images, and optionally `intrinsics.json` in the recording format
 (`hardware.cameras.recording`) with the camera's name, serial and intrinsics.
@@ -32,24 +38,33 @@ def _pose(entry: dict[str, Any], where: str) -> Mat:
         if not is_rigid(t):
             raise CalibrationError(f"{where}: 'matrix' is not a 4x4 rigid transform")
         return t
-    if "tool_pos_mm" in entry and "tool_rpy_deg" in entry:
-        pos, rpy = entry["tool_pos_mm"], entry["tool_rpy_deg"]
-        if len(pos) != 3 or len(rpy) != 3:
-            raise CalibrationError(f"{where}: tool_pos_mm and tool_rpy_deg need 3 numbers each")
-        return pose_matrix(pos, rpy)
-    raise CalibrationError(f"{where}: give either 'matrix' (4x4 base<-tool, mm) or 'tool_pos_mm' + 'tool_rpy_deg'")
+    if "joints_deg" in entry:
+        from hardware.xarm.kinematics import flange_matrix
+
+        joints = entry["joints_deg"]
+        if len(joints) != 6:
+            raise CalibrationError(f"{where}: joints_deg needs the 6 joint angles in degrees")
+        return flange_matrix([float(v) for v in joints])
+    for pos_key, rpy_key in (("flange_pos_mm", "flange_rpy_deg"), ("tool_pos_mm", "tool_rpy_deg")):
+        if pos_key in entry and rpy_key in entry:
+            pos, rpy = entry[pos_key], entry[rpy_key]
+            if len(pos) != 3 or len(rpy) != 3:
+                raise CalibrationError(f"{where}: {pos_key} and {rpy_key} need 3 numbers each")
+            return pose_matrix(pos, rpy)
+    raise CalibrationError(f"{where}: give the flange pose as 'joints_deg' (6 angles), 'flange_pos_mm' + "
+                           "'flange_rpy_deg', or 'matrix' (4x4 base<-flange, mm)")
 
 
 def read_poses(path: Path) -> list[tuple[str, Mat]]:
-    """(image file name, base <- tool) for each entry of a poses file."""
+    """(image file name, base <- flange) for each entry of a poses file."""
     try:
         data = json.loads(Path(path).read_text())
     except (OSError, json.JSONDecodeError) as err:
         raise CalibrationError(f"poses file {path}: {err}") from err
     entries = data.get("poses") if isinstance(data, dict) else data
     if not isinstance(entries, list) or not entries:
-        raise CalibrationError(f"poses file {path}: expected {{\"poses\": [{{\"image\": ..., \"tool_pos_mm\": ..., "
-                               "\"tool_rpy_deg\": ...}}, ...]}")
+        raise CalibrationError(f"poses file {path}: expected {{\"poses\": [{{\"image\": ..., "
+                               "\"joints_deg\": [...]}, ...]}")
     out = []
     for i, entry in enumerate(entries):
         if not isinstance(entry, dict) or "image" not in entry:
@@ -63,7 +78,7 @@ def write_poses(path: Path, images: Sequence[str], poses: Sequence[Mat]) -> Path
     for name, t in zip(images, poses, strict=True):
         pos, rpy = pose_of(t)
         if np.allclose(pose_matrix(pos, rpy), t, atol=1e-9):
-            entries.append({"image": name, "tool_pos_mm": list(pos), "tool_rpy_deg": list(rpy)})
+            entries.append({"image": name, "flange_pos_mm": list(pos), "flange_rpy_deg": list(rpy)})
         else:  # near pitch +-90 deg roll/pitch/yaw do not round-trip: keep the matrix
             entries.append({"image": name, "matrix": t.tolist()})
     path.write_text(json.dumps({"poses": entries}, indent=1) + "\n")

@@ -1,10 +1,10 @@
 """Hand-eye solves with `cv2.calibrateHandEye`, every method, for both set-ups.
 
-- eye-in-hand (a wrist camera, board fixed in the world): solves tool <- camera; the fixed partner
+- eye-in-hand (a wrist camera, board fixed in the world): solves flange <- camera; the fixed partner
   is base <- board.
 - eye-to-hand (a fixed camera, board held by the gripper): solves base <- camera by giving OpenCV
-  the inverted robot poses (tool <- base); the fixed partner is tool <- board.
-Robot poses are base <- tool, board poses camera <- board, all in millimetres.
+  the inverted robot poses (flange <- base); the fixed partner is flange <- board.
+Robot poses are base <- flange (docs/calibration.md: the flange, never the TCP), board poses camera <- board, all in millimetres.
 """
 
 from __future__ import annotations
@@ -25,8 +25,8 @@ METHODS: dict[str, int] = {
     "daniilidis": cv2.CALIB_HAND_EYE_DANIILIDIS,
 }
 MODES = ("eye-to-hand", "eye-in-hand")
-SOLVED = {"eye-to-hand": "base<-camera", "eye-in-hand": "tool<-camera"}
-PARTNER = {"eye-to-hand": "tool<-board", "eye-in-hand": "base<-board"}
+SOLVED = {"eye-to-hand": "base<-camera", "eye-in-hand": "flange<-camera"}
+PARTNER = {"eye-to-hand": "flange<-board", "eye-in-hand": "base<-board"}
 
 
 def check_mode(mode: str) -> str:

@@ -20,9 +20,10 @@ FORMAT = "motormind-hand-eye/1"
 @dataclass(frozen=True)
 class CalibrationResult:
     """A hand-eye calibration. `transform` is `frame` (mm, OpenCV camera axes): base <- camera for
-    eye-to-hand (a fixed camera), tool <- camera for eye-in-hand (a wrist camera; "tool" is the frame
-    the robot poses were given in, `RobotState`'s tool pose). `board_transform` is the other unknown
-    the solve found (tool <- board or base <- board). `methods` holds every solver's answer,
+    eye-to-hand (a fixed camera), flange <- camera for eye-in-hand (a wrist camera; the robot poses
+    are flange poses, never the TCP, so the result survives a change of tool offset). `board_transform`
+    is the other unknown the solve found (flange <- board or base <- board). Files written before the
+    flange decision say `tool<-camera`; they are right only if their poses were flange poses. `methods` holds every solver's answer,
     `figures` the residuals, `thresholds` what they were held to."""
 
     camera: str

@@ -68,7 +68,7 @@ def _leave_one_out(robot: Sequence[Mat], board: Sequence[Mat], mode: str, method
 def calibrate(images: Sequence[tuple[str, NDArray[np.uint8]]], robot_poses: Sequence[Mat], spec: BoardSpec, mode: str,
               intrinsics: Intrinsics | None = None, *, thresholds: Thresholds | None = None, camera: str = "camera",
               serial: str = "", method: str | None = None) -> CalibrationReport:
-    """Solve a hand-eye calibration. `images[i]` was taken at `robot_poses[i]` (base <- tool, mm).
+    """Solve a hand-eye calibration. `images[i]` was taken at `robot_poses[i]` (base <- flange, mm).
     `intrinsics` None: solved from the same images first. `method` None: the method with the lowest
     chain reprojection RMS. Never raises for bad figures: the report's `failures` says why it is refused."""
     check_mode(mode)

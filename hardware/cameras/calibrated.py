@@ -26,7 +26,7 @@ class FrameSource(Protocol):
 
 class CalibratedCamera:
     """Implements `CameraSource`: `model()` is the given model (from `hardware.calibration.camera_model`;
-    a wrist camera's pose is tool <- camera, which the adapter composes with the measured pose),
+    a wrist camera's pose is flange <- camera, which the adapter composes with the measured flange pose),
     `capture()` the newest frame, `capture_after(t)` the first frame taken after `t`."""
 
     def __init__(self, source: FrameSource, model: CameraModel, capture_timeout_s: float = 1.0) -> None:
@@ -45,8 +45,8 @@ class CalibratedCamera:
     def capture(self) -> CapturedImage:
         return self._image(self.source.latest(None, self._timeout_s))
 
-    def capture_after(self, t: float, timeout_s: float | None = None) -> CapturedImage:
-        return self._image(self.source.latest(t, self._timeout_s if timeout_s is None else timeout_s))
+    def capture_after(self, t_wall: float, timeout_s: float | None = None) -> CapturedImage:
+        return self._image(self.source.latest(t_wall, self._timeout_s if timeout_s is None else timeout_s))
 
     def close(self) -> None:
         self.source.close()

@@ -19,7 +19,9 @@ class CameraSpec(Protocol):
     width: int
     height: int
     fps: int
-    options: Mapping[str, str | int | float | bool]
+
+    @property
+    def options(self) -> Mapping[str, str | int | float | bool]: ...
 
 
 Opener = Callable[[CameraSpec], Any]

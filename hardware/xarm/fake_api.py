@@ -12,7 +12,8 @@ gripper (units 0..850) stalls on an object (`TrapezoidalBackend.object_width_mm`
 from a `MotionBackend`. Every public call is recorded in `calls`.
 
 Fake-only options are keyword arguments of the constructor (the real one takes `**kwargs`
-too): `backend`, `speedup` (controller seconds per wall second), `state`, `error_code`, and
+too): `backend`, `speedup` (controller seconds per wall second), `max_tick_s` (the most controller
+time one call advances; for a backend that may run slower than that), `state`, `error_code`, and
 `readback` (key -> the value reported instead of the truth; keys in `READBACK_KEYS`).
 Only the SDK methods the adapter uses (and the motion calls it must never use) exist here.
 """
@@ -33,7 +34,7 @@ class FakeXArmAPI(FakeSettingsAPI):
     def __init__(self, port=None, is_radian=False, do_not_open=False, **kwargs):  # type: ignore[no-untyped-def]
         self.port, self.is_radian = port, bool(is_radian)
         self.ctl = FakeController(kwargs.get("backend"), kwargs.get("speedup", 1.0), kwargs.get("state", 2),
-                                  kwargs.get("error_code", 0))
+                                  kwargs.get("error_code", 0), kwargs.get("max_tick_s"))
         self.ctl.connected = not do_not_open
         unknown = set(kwargs.get("readback", {})) - set(READBACK_KEYS)
         if unknown:

@@ -3,7 +3,8 @@ safety settings, gripper. It knows nothing of the SDK's signatures (`fake_api.py
 
 States: 1 moving, 2 ready/idle, 3 paused, 4 stopped, 5 not ready after a configuration change
 (until `set_state(0)`). The clock is controller time: wall time times `speedup`, advanced in
-slices of `SLICE_S` whenever the API is called.
+slices of `SLICE_S` whenever the API is called (at most `max_tick_s` per call when set: with a
+backend slower than wall time x speedup, the clock then falls behind instead of owing ever more).
 """
 
 from __future__ import annotations
@@ -49,9 +50,10 @@ class Settings:
 
 class FakeController:
     def __init__(self, backend: MotionBackend | None = None, speedup: float = 1.0, state: int = 2,
-                 error_code: int = 0) -> None:
+                 error_code: int = 0, max_tick_s: float | None = None) -> None:
         self.backend: MotionBackend = backend or TrapezoidalBackend()
         self.speedup = float(speedup)
+        self.max_tick_s = max_tick_s  # the most controller time one tick advances (None: no limit)
         self.clock = 0.0
         self.state, self.mode, self.enabled, self.connected = state, 0, True, True
         self.error, self.warn = error_code, 0
@@ -66,6 +68,8 @@ class FakeController:
     def tick(self) -> None:
         now = time.monotonic()
         remaining, self._wall = (now - self._wall) * self.speedup, now
+        if self.max_tick_s is not None:  # a slow backend (physics) slows the clock instead of owing more
+            remaining = min(remaining, self.max_tick_s)
         while remaining > 1e-9:
             dt = min(SLICE_S, remaining)
             remaining -= dt

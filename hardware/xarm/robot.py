@@ -20,12 +20,15 @@ from hardware.camera_source import CameraSource
 from hardware.config import HardwareConfig
 from hardware.errors import ArmFault, ReenableFailed, SDKMissing, VerificationFailed
 from hardware.xarm.kinematics import flange_matrix, tcp_pose
+from hardware.xarm.scene import describe_arm, link_poses
 from hardware.xarm.steps import StepRunner
 from hardware.xarm.verify import VerificationReport, prepare
+from harness.events import SceneDescriptionPayload, ScenePosesPayload
 from harness.geometry import rotation_angle_deg, rpy_to_matrix
 from harness.robot import ActionOutcome, CancelToken, GripperGauge, RobotStep
 from harness.state import CameraFrame, CameraModel, Observation, RobotState, Vec3
 
+FRAME_AFTER_TIMEOUT_S = 1.0  # how long observe() waits for a frame exposed after the last motion ended
 ESTOP_FAULT = ("emergency stop: the arm was stopped (set_state(4)); motion is refused until an operator "
                "re-enables it (`motormind hw enable`, XArmRobot.reenable())")
 
@@ -54,6 +57,7 @@ class XArmRobot:
         self._fault: str | None = None
         self._busy = threading.Lock()
         self._t0 = time.monotonic()
+        self._settled_at: float | None = None  # time.time() when the last step returned (the arm at rest)
         self.report: VerificationReport = prepare(api, config, enable=True)
         if not self.report.ok:
             raise VerificationFailed(self.report, self.report.failures())
@@ -115,6 +119,7 @@ class XArmRobot:
             try:
                 return self._runner.run(step, cancel)
             finally:
+                self._settled_at = time.time()
                 self._busy.release()
         g = self._gauge.reading()
         return ActionOutcome("fault", (0.0, 0.0, 0.0), 0.0, g.width_mm, g.holding, 0.0,
@@ -142,15 +147,18 @@ class XArmRobot:
                 self._set_fault(str(err))
         frames: dict[str, CameraFrame] = {}
         t_sim = time.monotonic() - self._t0
+        settled = self._settled_at  # frames a decision is made on are exposed after the arm stopped
         for cam, source in zip(self.cameras(), self._cameras, strict=True):
-            img = source.capture()
+            img = source.capture() if settled is None else source.capture_after(settled, FRAME_AFTER_TIMEOUT_S)
             frames[cam.name] = CameraFrame(camera=cam, rgb=img.rgb, t_sim=t_sim, t_wall=img.t_wall, depth=img.depth)
         state = self.state()
         self._baseline = (*state.tool_pos_mm, *state.tool_rpy_deg)
         return Observation(frames=frames, state=state, t_wall=time.time(), t_sim=t_sim)
 
     def cameras(self) -> list[CameraModel]:
-        """Camera models with poses in the base frame (a wrist camera's composed with the flange now)."""
+        """Camera models with poses in the base frame: a wrist camera's hand-eye transform (flange <-
+        camera) composed with the flange pose now, the forward kinematics of the measured joints
+        (never the TCP pose: the hand-eye result stays valid when the tool offset changes)."""
         out = []
         flange = None
         for source in self._cameras:
@@ -161,6 +169,15 @@ class XArmRobot:
                                     np.asarray(flange @ model.pose, dtype=np.float64), model.mounted)
             out.append(model)
         return out
+
+    # ---- scene for viewers (harness.scene_source.SceneSource) -----------------------------------
+    def describe_scene(self) -> SceneDescriptionPayload:
+        """The arm's links as simple geometry and the cameras, for the dashboard (no simulator)."""
+        return describe_arm(self.cameras(), self.config.arm.tcp_offset, self.config.arm.table_z_mm)
+
+    def scene_poses(self) -> ScenePosesPayload:
+        """Link and tool-point poses from the measured joints (forward kinematics)."""
+        return ScenePosesPayload(bodies=link_poses(self.api.angles, self.config.arm.tcp_offset))
 
     def home_pose(self) -> tuple[Vec3, Vec3]:
         """The tool pose at the configured home joints (for the Controller's `home` checks)."""

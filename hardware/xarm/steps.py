@@ -189,6 +189,9 @@ class StepRunner:
             if code or c2:
                 raise ArmFault(api_code(code or c2))
             if state == 4:
+                # the state and the error code are two reads: an error raised between them shows
+                # as state 4 first, so read the code again before calling it an outside stop
+                self.check_errors()
                 raise ArmFault("the arm stopped (state 4) without an error code: stopped outside this adapter")
             if state == 5:
                 raise ArmFault("the arm is not ready (state 5): its configuration changed during the move")

@@ -1,4 +1,8 @@
-"""`motormind run TASK`: one episode headless, a progress line per cycle, a summary at the end."""
+"""`motormind run TASK`: one episode headless, a progress line per cycle, a summary at the end.
+
+`--robot sim` (default) drives the SimRobot; `--robot xarm-sim` the xArm adapter on the fake SDK
+moved by the same simulation (predicate and oracle still read it); `--robot xarm:CONFIG` the real
+arm, which has no success predicate (the summary's success is null: an operator judges it)."""
 
 from __future__ import annotations
 
@@ -27,6 +31,9 @@ def register(sub: Any) -> None:
 def add_run_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("task", help="task id (see `motormind tasks`)")
     p.add_argument("--seed", type=int, default=0, help="layout seed (default 0)")
+    p.add_argument("--robot", default="sim", metavar="ROBOT",
+                   help="sim (default), xarm-sim (the xArm adapter on a fake controller moved by the simulation) "
+                        "or xarm:CONFIG (the real arm of a hardware config file; no success predicate)")
     p.add_argument("--json", action="store_true", help="print one JSON summary object as the last line")
     p.add_argument("--quiet", action="store_true", help="no per-cycle progress lines")
     p.add_argument("--perturb", metavar="KIND[:N]", default=None,
@@ -99,11 +106,17 @@ def _role_models(items: list[str]) -> dict[str, str]:
 
 
 def cmd_run(args: argparse.Namespace) -> int:
+    from server.robots import parse_robot, sim_robot_factory
     from sim.env import TaskEnv
     from sim.tasks import get_task
 
     if args.seed < 0:
         raise CLIError("--seed must be a non-negative integer")
+    robot = parse_robot(getattr(args, "robot", "sim"))
+    if robot.config is not None:
+        from hardware.config import load_config
+
+        load_config(robot.config)  # the file's own error first, before anything is built
     task = get_task(args.task)
     if args.perturb:
         from sim.perturb import PerturbError
@@ -127,13 +140,46 @@ def cmd_run(args: argparse.Namespace) -> int:
         progress(f"task {task.id} seed {args.seed}: {task.instruction!r} with backend {spec.label()}")
         if task.perturbation is not None:
             progress(f"condition {task.perturbation['perturb']}: {task.perturbation['description']}")
-    with TaskEnv(task, seed=args.seed, clock=args.clock or task.clock) as env:
-        summary = env.run_episode(config, backend=spec.build(env), progress=progress)
+    if not robot.simulated:
+        summary = _run_real(robot.config or "", task, config, spec, progress)
+    else:
+        with TaskEnv(task, seed=args.seed, clock=args.clock or task.clock,
+                     robot_factory=sim_robot_factory(robot)) as env:
+            summary = env.run_episode(config, backend=spec.build(env), progress=progress)
     summary["backend_label"] = spec.label()
+    summary["robot"] = args.robot
     if args.json:
         print(json.dumps(summary))
+    elif summary["success"] is None:
+        print(f"FINISHED ({summary['status']}; no success predicate on the real robot): {task.id} in "
+              f"{summary['cycles']} cycles, {summary['vlm_calls']} calls to {spec.label()}; "
+              f"wall {summary['wall_time_s']:.1f} s")
     else:
         verdict = "SUCCESS" if summary["success"] else f"FAILURE ({summary['failure']}: {summary['failure_detail']})"
         print(f"{verdict}: {task.id} seed {args.seed} in {summary['cycles']} cycles, {summary['vlm_calls']} calls "
               f"to {spec.label()}; wall {summary['wall_time_s']:.1f} s, sim {summary['sim_time_s']:.1f} s")
     return 0
+
+
+def _run_real(config_path: str, task: Any, config: EpisodeConfig, spec: Any, progress: Any) -> dict[str, Any]:
+    """One episode on the real arm: the task's instruction only (no scene, no predicate)."""
+    from harness.controller import Controller
+    from harness.episode import Episode
+    from server.robots import open_xarm
+
+    if spec.name == "oracle":
+        raise CLIError("--backend oracle reads the simulation: use --robot sim or xarm-sim, or a model backend "
+                       "(--backend openai) with --robot xarm:CONFIG")
+    robot = open_xarm(config_path)
+    try:
+        home_pos, home_rpy = robot.home_pose()
+        controller = Controller(robot, robot.config.envelope, home_pos, home_rpy)
+        result = Episode(robot, spec.build(None), task.instruction, config, controller=controller,
+                         progress=progress).run()
+    finally:
+        robot.close()
+    return {"task": task.id, "instruction": task.instruction, "success": None,
+            "predicate": "no success predicate on the real robot: an operator judges the outcome",
+            "status": result.status, "failure": result.failure, "failure_detail": result.failure_detail,
+            "wall_time_s": result.wall_time_s, "cycles": result.cycles, "vlm_calls": result.vlm_calls,
+            "replans": result.replans, "backend": result.backend, "episode_id": result.episode_id}

@@ -23,6 +23,10 @@ def register(sub: Any) -> None:
                        help="model endpoints jobs may name (TOML or JSON: name, base_url, api_key_env or "
                             "api_key_file, models); keys go only to these URLs")
     serve.add_argument("--max-concurrency", type=int, help="episodes run at once (default 2; 0: queue only)")
+    serve.add_argument("--robot", metavar="sim|xarm:CONFIG",
+                       help="what episodes run on: 'sim' (default, MuJoCo) or 'xarm:CONFIG', the real xArm6 of a "
+                            "hardware config file (one episode at a time; the operator marks each outcome; "
+                            "docs/hardware.md)")
     serve.add_argument("--log-level", default="info", choices=("critical", "error", "warning", "info", "debug"))
     serve.set_defaults(handler=cmd_serve)
 
@@ -37,13 +41,33 @@ def register(sub: Any) -> None:
 def settings_from(args: argparse.Namespace) -> Settings:
     from pydantic import ValidationError
 
-    keys = ("host", "port", "dashboard_port", "data_dir", "db", "max_concurrency", "endpoints_file")
+    keys = ("host", "port", "dashboard_port", "data_dir", "db", "max_concurrency", "endpoints_file", "robot")
     overrides = {k: getattr(args, k) for k in keys if getattr(args, k, None) is not None}
     try:
         return Settings(**overrides)
     except ValidationError as err:
         first = err.errors()[0]
         raise CLIError(f"--{'-'.join(str(p) for p in first['loc']).replace('_', '-')}: {first['msg']}") from None
+
+
+def check_robot(settings: Settings) -> None:
+    """`--robot xarm:CONFIG`: the config must load (fail before serving), and say what that means."""
+    config = settings.arm_config
+    if config is None:
+        return
+    from hardware.config import load_config
+    from hardware.errors import ConfigError
+    from server.runner.needs_clear import NeedsClear
+
+    try:
+        cfg = load_config(config)
+    except ConfigError as err:
+        raise CLIError(f"--robot: {err}") from None
+    where = "the FAKE controller ([arm] fake = true: testing only)" if cfg.arm.fake else f"the xArm6 at {cfg.arm.ip}"
+    print(f"motormind: episodes run on {where}, one at a time; the operator marks each outcome", file=sys.stderr)
+    held = NeedsClear(settings.data_dir.resolve()).message(str(config))
+    if held:
+        print(f"motormind: {held}", file=sys.stderr)
 
 
 def upgrade_hint(settings: Settings) -> str:
@@ -71,6 +95,7 @@ def cmd_serve(args: argparse.Namespace) -> int:
     from server.store import make_engine, prepare
 
     settings = settings_from(args)
+    check_robot(settings)
     if not settings.auth_enabled and not settings.loopback:
         print(f"motormind: no MOTORMIND_OPERATOR_TOKEN or MOTORMIND_VIEWER_TOKEN set: binding to 127.0.0.1, "
               f"not {settings.host}", file=sys.stderr)

@@ -98,7 +98,9 @@ class Persister:
             detail = str(data.get("failure_detail") or "")
             if self.closing.is_set() and status != "finished":
                 status, failure, detail = "interrupted", "server_shutdown", "the server shut down during the episode"
-            job_id = self.store.finish_episode(ep_id, status, bool(data.get("success")), failure, detail, data)
+            success = data.get("success")  # None: no predicate (a real robot), the operator marks it
+            job_id = self.store.finish_episode(ep_id, status, None if success is None else bool(success), failure,
+                                               detail, data)
         elif kind == "error":
             job_id = self.store.finish_episode(ep_id, "failed", None, data["failure"], data["detail"])
         elif kind == "exit":

@@ -53,10 +53,12 @@ def exit_reason(code: int | None) -> str:
     return f"worker process exited with code {code} before reporting a result"
 
 
-def episode_worker_spec(ep: EpisodeRow, spec: dict[str, Any], data_dir: str) -> dict[str, Any]:
+def episode_worker_spec(ep: EpisodeRow, spec: dict[str, Any], data_dir: str,
+                        robot: dict[str, Any] | None = None) -> dict[str, Any]:
     """What the worker runs for `ep` of the job whose stored spec is `spec`: the job's perturb and
     ablations, or for an evaluation episode its variant's (its condition on a LIBERO task, its
-    configuration's ablations and schedule); backend, clock and budgets are the job's."""
+    configuration's ablations and schedule); backend, clock and budgets are the job's. `robot`
+    (the server's `--robot xarm:CONFIG`, {"kind": "xarm", "config": path}) runs it on the real arm."""
     config: dict[str, Any] = {"ablations": list(spec.get("ablations") or []), "budgets": spec.get("budgets") or {}}
     perturb = spec.get("perturb")
     if ep.variant is not None:
@@ -65,14 +67,19 @@ def episode_worker_spec(ep: EpisodeRow, spec: dict[str, Any], data_dir: str) -> 
         perturb = perturb_for(ep.task, str(ep.variant["condition"]))
         config["ablations"] = list(ep.variant.get("ablations") or [])
         config["schedule"] = ep.variant.get("schedule") or "concurrent"
-    return {"episode_id": ep.id, "task": ep.task, "seed": ep.seed, "clock": spec.get("clock"), "perturb": perturb,
-            "backend": spec.get("backend") or {"name": "oracle"}, "data_dir": data_dir, "config": config}
+    out = {"episode_id": ep.id, "task": ep.task, "seed": ep.seed, "clock": spec.get("clock"), "perturb": perturb,
+           "backend": spec.get("backend") or {"name": "oracle"}, "data_dir": data_dir, "config": config}
+    if robot is not None:
+        out.update(robot=dict(robot), instruction=ep.instruction)
+    return out
 
 
 class JobRunner:
     def __init__(self, store: Store, publish: Publish, max_concurrency: int, frame_min_interval_s: float = 0.5,
-                 data_dir: str = ".motormind", endpoints: Sequence[ModelEndpoint] = ()) -> None:
+                 data_dir: str = ".motormind", endpoints: Sequence[ModelEndpoint] = (),
+                 robot: dict[str, Any] | None = None) -> None:
         self.store, self.data_dir = store, data_dir
+        self.robot = robot  # None: the simulator; {"kind": "xarm", "config": path}: the real arm
         self.endpoints = {e.name: e for e in endpoints}
         self.max_concurrency = max_concurrency
         self._ctx = mp.get_context("spawn")
@@ -187,7 +194,7 @@ class JobRunner:
 
     def _launch(self, ep: EpisodeRow) -> None:
         job = self.store.get_job(ep.job_id)
-        worker_spec = episode_worker_spec(ep, dict(job.spec if job else {}), self.data_dir)
+        worker_spec = episode_worker_spec(ep, dict(job.spec if job else {}), self.data_dir, self.robot)
         endpoint = self._endpoint(worker_spec["backend"])
         if endpoint is not None:
             worker_spec["endpoint"] = endpoint  # URL and key, from the configuration; never stored
@@ -220,6 +227,11 @@ class JobRunner:
             else:
                 self._inbox.put((w.episode_id, kind, data))
         w.process.join(10)
+        if self.robot is not None and w.process.exitcode != 0:  # the dead-man rule: a human looks first
+            from server.runner.needs_clear import NeedsClear
+
+            NeedsClear(self.data_dir).mark(f"the episode's worker died ({exit_reason(w.process.exitcode)})",
+                                           w.episode_id)
         self._inbox.put((w.episode_id, "exit", {"code": w.process.exitcode, "reason": exit_reason(w.process.exitcode)}))
         w.out.close()
 

@@ -8,7 +8,9 @@ Protocol (both ends are `multiprocessing.connection.Connection`s of a spawn-cont
 * cmd (service -> worker): ``("stop", reason, sent_at)``, ``("estop", "", sent_at)``,
   ``("prompt", text, sent_at)``. A thread blocks on it and applies each through the episode's
   `OperatorChannel` at once. If the service goes away (EOF) the worker emergency-stops and
-  exits: a robot must not move without its server.
+  exits: a robot must not move without its server. On the real arm (`spec["robot"]`, see
+  `real_episode.py`) that e-stop is `XArmRobot.halt()` -> `set_state(4)`, and the worker also sets
+  the data directory's "needs operator clear" flag before it exits.
 """
 
 from __future__ import annotations
@@ -18,6 +20,7 @@ import queue
 import threading
 import time
 import traceback
+from collections.abc import Callable
 from multiprocessing.connection import Connection
 from typing import Any
 
@@ -50,12 +53,18 @@ def _sender(outbox: queue.Queue[Any], out: Connection) -> None:
             return
 
 
-def _commands(cmd: Connection, operator: OperatorChannel, outbox: queue.Queue[Any]) -> None:
+def _commands(cmd: Connection, operator: OperatorChannel, outbox: queue.Queue[Any],
+              parent_gone: Callable[[], None] | None = None) -> None:
     while True:
         try:
             kind, arg, sent_at = cmd.recv()
         except (EOFError, OSError):
             operator.emergency_stop()
+            if parent_gone is not None:
+                try:
+                    parent_gone()
+                finally:
+                    os._exit(PARENT_GONE_EXIT)
             os._exit(PARENT_GONE_EXIT)
         try:
             if kind == "stop":
@@ -67,6 +76,15 @@ def _commands(cmd: Connection, operator: OperatorChannel, outbox: queue.Queue[An
             outbox.put(("ack", {"command": kind, "latency_s": round(time.time() - sent_at, 6), "ok": True}))
         except Exception as err:  # a rejected command is reported, never fatal
             outbox.put(("ack", {"command": kind, "ok": False, "error": str(err)}))
+
+
+def _mark_needs_clear(spec: dict[str, Any]) -> Callable[[], None]:
+    def mark() -> None:
+        from server.runner.needs_clear import NeedsClear
+
+        NeedsClear(spec["data_dir"]).mark("the service went away during the episode (the worker stopped the arm "
+                                          "with set_state(4))", spec.get("episode_id"))
+    return mark
 
 
 def make_backend(spec: dict[str, Any], env: Any, data_dir: str, endpoint: dict[str, Any] | None = None) -> VLM:
@@ -101,7 +119,9 @@ def run_worker(spec: dict[str, Any], out: Connection, cmd: Connection) -> None:
     sender = threading.Thread(target=_sender, args=(outbox, out), name="worker-sender", daemon=True)
     sender.start()
     operator = OperatorChannel()
-    threading.Thread(target=_commands, args=(cmd, operator, outbox), name="worker-commands", daemon=True).start()
+    real = spec.get("robot") is not None
+    threading.Thread(target=_commands, args=(cmd, operator, outbox, _mark_needs_clear(spec) if real else None),
+                     name="worker-commands", daemon=True).start()
 
     def sink(event: Event) -> None:
         outbox.put(("event", event.model_dump(mode="json")))
@@ -112,6 +132,14 @@ def run_worker(spec: dict[str, Any], out: Connection, cmd: Connection) -> None:
                               "jpeg": encode_jpeg(frame.rgb)}))
 
     try:
+        if real:
+            from server.runner.real_episode import run_real_episode
+
+            def backend() -> VLM:
+                return make_backend(spec.get("backend") or {}, None, spec["data_dir"], spec.get("endpoint"))
+
+            outbox.put(("done", run_real_episode(spec, backend, operator, [sink], frame_sink)))
+            return
         from harness.config import EpisodeConfig
         from sim.env import TaskEnv
         from sim.tasks import get_task
@@ -127,8 +155,11 @@ def run_worker(spec: dict[str, Any], out: Connection, cmd: Connection) -> None:
                                       operator=operator, frame_sink=frame_sink, episode_id=spec["episode_id"])
         outbox.put(("done", summary))
     except BaseException as err:
+        from server.runner.needs_clear import ArmNeedsClear
+
         detail = "".join(traceback.format_exception_only(type(err), err)).strip()
-        outbox.put(("error", {"failure": "worker_error", "detail": detail[:2000]}))
+        failure = "arm_needs_clear" if isinstance(err, ArmNeedsClear) else "worker_error"
+        outbox.put(("error", {"failure": failure, "detail": detail[:2000]}))
     finally:
         outbox.put(_STOP)
         sender.join(timeout=30)

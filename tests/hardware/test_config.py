@@ -21,7 +21,15 @@ def test_the_example_loads_and_resolves_paths() -> None:
     cfg = load_config(EXAMPLE)
     assert cfg.arm.ip == "192.168.1.203" and cfg.arm.collision_sensitivity == 3
     assert [c.name for c in cfg.cameras] == ["front", "wrist"] and cfg.cameras[1].mounted == "wrist"
-    assert cfg.calibration.hand_eye == EXAMPLE.parent / "calibration" / "hand_eye.json"
+    assert cfg.cameras[1].calibration == EXAMPLE.parent / "calibration" / "wrist.json"
+    assert cfg.calibration.intrinsics == EXAMPLE.parent / "calibration" / "intrinsics" and not cfg.arm.fake
+
+
+def test_an_old_shared_hand_eye_path_says_how_to_migrate(tmp_path: Path) -> None:
+    old = tmp_path / "old.toml"
+    old.write_text('[arm]\nip = "x"\n[calibration]\nhand_eye = "calibration/hand_eye.json"\n')
+    with pytest.raises(ConfigError, match=r"hand_eye is no longer read.*calibration = "):
+        load_config(old)
 
 
 def test_yaml_and_errors(tmp_path: Path) -> None:

@@ -58,14 +58,23 @@ def test_fixed_camera_model_projects_like_the_truth(results: dict[str, Calibrati
     assert np.linalg.norm(uv[:2] / uv[2] - uv_true[:2] / uv_true[2]) < 1.0
 
 
-def test_wrist_camera_model_needs_the_tool_pose(results: dict[str, CalibrationResult]) -> None:
+def test_wrist_camera_model_needs_the_flange_pose(results: dict[str, CalibrationResult]) -> None:
+    from hardware.xarm.kinematics import flange_matrix
+
     r = results["eye-in-hand"]
+    assert r.frame == "flange<-camera"
     flange = camera_model(r)
-    assert flange.mounted == "wrist" and np.allclose(flange.pose, r.transform)  # CameraSource: tool <- camera
+    assert flange.mounted == "wrist" and np.allclose(flange.pose, r.transform)  # CameraSource: flange <- camera
+    joints = (10.0, -20.0, -70.0, 5.0, 80.0, 15.0)
     state = RobotState(tool_pos_mm=(300.0, 50.0, 250.0), tool_rpy_deg=(180.0, 0.0, 20.0), gripper_width_mm=80.0,
-                       gripper_closed=False, holding=False)
-    model = camera_model(r, tool_pose=state)
-    assert np.allclose(model.pose, pose_matrix(state.tool_pos_mm, state.tool_rpy_deg) @ r.transform)
+                       gripper_closed=False, holding=False, joints_deg=joints)
+    model = camera_model(r, flange_pose=state)  # the joints' forward kinematics, never the TCP pose
+    assert np.allclose(model.pose, flange_matrix(joints) @ r.transform)
+    at = pose_matrix(state.tool_pos_mm, state.tool_rpy_deg)
+    assert np.allclose(camera_model(r, flange_pose=at).pose, at @ r.transform)
+    with pytest.raises(CalibrationError, match="no joint angles"):
+        camera_model(r, flange_pose=RobotState(tool_pos_mm=(0, 0, 0), tool_rpy_deg=(0, 0, 0), gripper_width_mm=0.0,
+                                               gripper_closed=False, holding=False))
     with pytest.raises(CalibrationError, match="calibrated at 640x480"):
         camera_model(r, type(r.intrinsics)(320, 240, 300.0, 300.0, 160.0, 120.0))
 
