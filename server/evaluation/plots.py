@@ -52,7 +52,25 @@ def _title(summary: Mapping[str, Any], what: str) -> str:
 
 
 def _suptitle(fig: Figure, summary: Mapping[str, Any], what: str) -> None:
-    fig.suptitle(_title(summary, what), fontsize=10, color="darkred" if summary.get("oracle") else "black")
+    text = _title(summary, what)
+    fig.suptitle(text, fontsize=10, color="darkred" if summary.get("oracle") else "black", y=0.995, va="top")
+
+
+def _layout(fig: Figure) -> None:
+    """tight_layout, then lower the panels if the (several-line) title still overlaps them."""
+    fig.tight_layout()
+    title = fig._suptitle  # type: ignore[attr-defined]
+    if title is None or not fig.axes:
+        return
+    renderer = fig.canvas.get_renderer()  # type: ignore[attr-defined]
+    height = fig.bbox.height
+    bottom = title.get_window_extent(renderer).y0 / height
+    boxes = [b for b in (ax.get_tightbbox(renderer) for ax in fig.axes) if b is not None]
+    if not boxes:
+        return
+    top = max(b.y1 for b in boxes) / height
+    if top > bottom - 0.005:
+        fig.subplots_adjust(top=fig.subplotpars.top - (top - bottom) - 0.01)
 
 
 def _groups(summary: Mapping[str, Any], level: str) -> list[dict[str, Any]]:
@@ -113,7 +131,7 @@ def plot_success_by_condition(summary: Mapping[str, Any], folder: Path) -> Path:
     if configs:
         ax.legend(title="configuration", fontsize=8, loc="upper left", bbox_to_anchor=(1.01, 1.0))
     _suptitle(fig, summary, "Success by condition")
-    fig.tight_layout()
+    _layout(fig)
     return _save(fig, folder / "success_by_condition.png")
 
 
@@ -160,7 +178,7 @@ def plot_success_vs_time(summary: Mapping[str, Any], folder: Path) -> Path:
     if groups:
         ax.legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.01, 1.0))
     _suptitle(fig, summary, "Success vs. time (dashed: time score = 60·s/T)")
-    fig.tight_layout()
+    _layout(fig)
     return _save(fig, folder / "success_vs_time.png")
 
 
@@ -252,7 +270,7 @@ def plot_failure_flow(summary: Mapping[str, Any], folder: Path) -> Path:
             what = f"perturbed ({perturbed_names})" if perturbed else "unperturbed (Base)"
             _draw_flow(axes[r][c], flow_counts(summary, config, perturbed), f"{config}, {what}")
     _suptitle(fig, summary, "Failure flow: outcome, then the last unrecovered failure of each failed episode")
-    fig.tight_layout()
+    _layout(fig)
     return _save(fig, folder / "failure_flow.png")
 
 

@@ -57,7 +57,8 @@ def main_table(summary: Mapping[str, Any]) -> list[str]:
             *(condition_name(c) for c in perturbed), "Perturbed avg.",
             "Base time (s)", "Base time score", "Perturbed time (s)", "Perturbed time score"]
     lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
-    for config in dict.fromkeys(g["config"] for g in summary["groups"]):
+    present = {g["config"] for g in summary["groups"]}
+    for config in [c["name"] for c in summary["spec"]["configs"] if c["name"] in present]:  # the spec's order
         by_suite = {g["suite"]: g for g in _groups(summary, "suite") if g["config"] == config and g["condition"] == "base"}
         by_cond = {g["condition"]: g for g in _groups(summary, "condition") if g["config"] == config}
         base = pooled([by_cond["base"]] if "base" in by_cond else [])
