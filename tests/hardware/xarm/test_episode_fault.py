@@ -13,8 +13,8 @@ from harness.episode import Episode
 from harness.events import Event
 from harness.state import CameraModel
 from harness.testing import ScriptedVLM
-from tests.harness.fakeloop import QUIET, memory_notes, move, plan, propose
 from tests.hardware.xarm.helpers import fake_api, robot
+from tests.harness.fakeloop import QUIET, memory_notes, move, plan, propose
 
 RE_ENABLING = {"clean_error", "clean_warn", "motion_enable", "set_state"}
 
