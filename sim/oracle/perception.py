@@ -123,6 +123,8 @@ def grasp_height_mm(obj: CatalogEntry, bottom_mm: float) -> float:
     return max(bottom_mm + h - 30.0 - PAD_ABOVE_TCP_MM, bottom_mm + h / 2 - PAD_ABOVE_TCP_MM, MIN_GRASP_Z_MM)
 
 
+WALLED_MM = 60.0  # a container whose walls rise this far above its floor (the basket; not a bowl or plate)
+RIM_RELEASE_CLEAR_MM = 15.0  # how far above such walls a rim grasp's fingers let go
 RIM_PAD_DEPTH_MM = 28.0  # a rim grasp's pads reach this far below the rim (sim.oracle.skills.rim_grasp: 28 mm tips the bowl least)
 
 
@@ -437,6 +439,11 @@ def place(inputs: ExecutorInput, obj: CatalogEntry, receiver: CatalogEntry, rela
                 "expect": "a new estimate of the receiver"}
     rec_bottom = max(0.0, t.position_mm[2] - receiver.height_mm / 2)
     release_z = rec_bottom + receiver.floor_top_mm + 12.0 + hang
+    if obj.grasp == "rim" and receiver.inner_half_mm is not None and \
+            receiver.height_mm - receiver.floor_top_mm > WALLED_MM:
+        # fingers on a vessel's outer wall are the widest thing carried: keep them above a walled
+        # receiver's rim (the basket) and let the vessel drop the rest of the way, inside its walls
+        release_z = max(release_z, rec_top + RIM_RELEASE_CLEAR_MM + skills.PAD_BELOW_TCP_MM)
     actions = _moves((0, 0, release_z - tz)) if abs(release_z - tz) > Z_TOL_MM else []
     width = r.gripper_width_mm + 2 * RELEASE_CLEAR_MM
     actions.append({"type": "gripper", "state": "open"} if width >= FULL_OPEN_MM else

@@ -71,12 +71,13 @@ ORACLE_GAPS: dict[str, tuple[bool, str]] = {
     "reason_category_edible": (False, "8/10 on seeds 0-9 at 640x480 (failing 4 and 9; 2 and 4 "
                                       "of 0-4 at 320x240): the pudding, between a bowl and a mug on the belt, is boxed "
                                       "in two views whose rays disagree and is never located"),
-    "reason_exclusion_not_bowl": (False, "3/10 on seeds 0-9 at 640x480: the porcelain mug, held by "
-                                         "its rim, meets the basket's wall on the way down and a finger still touches "
-                                         "it after the release"),
-    "reason_exclusion_not_red": (False, "3/10 on seeds 0-9 at 640x480 (0/5 on 0-4 at 320x240): "
-                                        "the white-yellow mug, held by its rim, stalls on the basket's wall and is not "
-                                        "let go, or not over its inside"),
+    "reason_exclusion_not_bowl": (False, "3/10 on seeds 0-9 at 640x480 (the porcelain mug met the basket's "
+                                         "wall on the way down); 0/4 on seeds 0-3 with the release above the walls: "
+                                         "the rim grasp closes on nothing on three, the mug is not let go over the "
+                                         "basket on one"),
+    "reason_exclusion_not_red": (False, "3/10 on seeds 0-9 at 640x480 before the rim-grasp release above the "
+                                        "basket's walls, 3/4 on seeds 0-3 after it (the white-yellow mug stalled on "
+                                        "the basket's wall); the make-test seed now succeeds"),
 }
 """Each of the 30 LIBERO tasks succeeds on its seed here. Known weak seeds, measured with
 bench/oracle_suites.py (README, Measurements): the top drawer with the bowl succeeds on 17 of
