@@ -307,6 +307,11 @@ class Episode:
         self._emit_frames(obs)
         return obs
 
+    def emit_frames(self, obs: Observation) -> None:
+        """Hand an observation's camera frames to the frame sink (a `frame` event each), unless it
+        was the last one emitted; any thread (an embodiment's recorder calls it from its own)."""
+        self._emit_frames(obs)
+
     def _emit_frames(self, obs: Observation) -> None:
         if self.frame_sink is None or not self.config.keyframe_every_cycle or self.log.closed:
             return

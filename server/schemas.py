@@ -45,6 +45,10 @@ class JobCreate(BaseModel):
     perturb: str | None = Field(default=None, max_length=40, description=(
         "a LIBERO-PRO condition for every task of the job, KIND[:N] with KIND one of base, lan, object, swap, "
         "task, environment and N its 0-based variant (default 0); LIBERO tasks only"))
+    record_frames_hz: int | None = Field(default=None, ge=1, le=20, description=(
+        "record camera frames densely, at this rate in sim time (Hz, at most the 20 Hz control rate; "
+        "1, 2, 4, 5, 10 or 20 put a frame on every grid point), and store them all, for a dataset export "
+        "(`motormind export`, docs/export.md); unset: the server's keyframe throttle. Simulator only"))
 
     @field_validator("seeds")
     @classmethod

@@ -51,6 +51,8 @@ class Service:
         # Only the budgets the request set: an unset wall_clock_s must leave the task's own budget
         # (600 s for the online suites) in force, not the Budgets default.
         spec["budgets"] = body.budgets.model_dump(mode="json", exclude_unset=True) if body.budgets else None
+        if spec.get("record_frames_hz") is None:  # unset: the spec (and its idempotency hash) as before
+            spec.pop("record_frames_hz", None)
         digest = hashlib.sha256(json.dumps(spec, sort_keys=True).encode()).hexdigest()
         if idempotency_key is not None:
             existing = self.store.job_by_key(idempotency_key)
@@ -71,6 +73,9 @@ class Service:
         """A real-robot launch: one episode, no simulator backend, the arm free and cleared by the operator."""
         from server.runner.needs_clear import NeedsClear
 
+        if body.record_frames_hz is not None:
+            raise BadField(("body", "record_frames_hz"), "frames are recorded densely on the simulator only: the "
+                           "real arm's cameras are read at each observation")
         if len(body.tasks) * len(body.seeds) != 1:
             raise BadField(("body",), "the real arm runs one episode per launch (one task, one seed): the operator "
                            "resets the scene and marks each outcome (POST /episodes/{id}/outcome)")

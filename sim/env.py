@@ -155,7 +155,7 @@ class TaskEnv:
                     progress: Callable[[str], None] | None = None, sinks: list[EventSink] | None = None,
                     operator: OperatorChannel | None = None, frame_sink: FrameSink | None = None,
                     episode_id: str | None = None, per_role: dict[str, VLM] | None = None,
-                    monitor_period_s: float = 1.0) -> dict[str, Any]:
+                    monitor_period_s: float = 1.0, record_frames_hz: float | None = None) -> dict[str, Any]:
         config = episode_config(config or EpisodeConfig(), self.task)
         backend = backend or self.oracle()
         operator = operator or OperatorChannel()
@@ -175,9 +175,13 @@ class TaskEnv:
             self.robot.add_control_hook(hook)
         self.robot.reset_clock_stats()
         profile0 = self.robot.profile()
+        if record_frames_hz and frame_sink is not None:  # dense keyframes for datasets (sim/recorder.py)
+            self.robot.record_frames(record_frames_hz, episode.emit_frames)
         try:
             result = episode.run()
         finally:
+            if record_frames_hz and frame_sink is not None:
+                self.robot.record_frames(None)
             for hook in hooks:
                 self.robot.remove_control_hook(hook)
         clock = self.robot.clock_stats()  # realtime: how far the simulation fell behind wall time

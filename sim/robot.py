@@ -40,6 +40,7 @@ from sim.hooks import ControlHook, ControlHooks
 from sim.motion import MotionExecutor, SpeedLimits
 from sim.profile import ProfileSnapshot
 from sim.publisher import FramePublisher
+from sim.recorder import FrameListener, FrameRecorder
 from sim.scene import Placement, Scene, build_scene
 from sim.world import WorldSnapshot, build_snapshot, set_object_pose
 
@@ -89,6 +90,7 @@ class SimRobot:
         self._hooks = ControlHooks(name)
         self._idle_fault: ControlHookError | None = None  # a hook failed while idle: the next step reports it
         self._executing = False  # stepping-thread only
+        self._recorder: FrameRecorder | None = None  # set and read on the stepping thread only
         self._clock: RealtimeClock | None = RealtimeClock() if clock == "realtime" else None
         ready: Future[None] = Future()
         self._thread = threading.Thread(target=self._main, args=(ready,), name=f"{name}-sim", daemon=True)
@@ -161,9 +163,14 @@ class SimRobot:
         runs, a camera render every 1/publish_hz s of sim time). Raises ControlHookError after
         publishing if a hook failed; the failed hook is removed so it cannot fail every tick."""
         sim = self._sim
+        with self._lock:  # events the hooks emit (poses, interventions) carry this period's sim time
+            self._t_sim = float(sim.data.time)
         failure = self._hooks.run(sim)
         self._publish()
-        if self._executing and self.publisher.due_during_step(float(sim.data.time)):
+        recorder = self._recorder
+        if recorder is not None and recorder.due(float(sim.data.time)):
+            recorder.listener(self._render(sim, mark=False, background=True))
+        elif self._executing and self.publisher.due_during_step(float(sim.data.time)):
             self._publish_frame()
         if failure is not None:
             raise failure
@@ -260,6 +267,19 @@ class SimRobot:
     def published_frames(self) -> int:
         """How many observations the stepping thread rendered in the background so far."""
         return self.publisher.background_frames
+
+    def record_frames(self, hz: float | None, listener: FrameListener | None = None) -> None:
+        """Record camera frames at `hz` of sim time from now on (`sim.recorder`): the stepping thread
+        renders them after control periods and calls `listener(obs)` on its own thread, so the
+        listener must be quick and must not call this SimRobot's blocking methods. `hz` None stops."""
+        if hz is not None and listener is None:
+            raise ValueError("record_frames needs a listener")
+
+        def arm(sim: ArmSim) -> None:
+            self._recorder = None if hz is None or listener is None else \
+                FrameRecorder(hz, listener, float(sim.data.time))
+
+        self.run_on_sim_thread(arm)
 
     def add_control_hook(self, fn: ControlHook) -> None:
         """Run `fn(sim)` on the stepping thread after every control period (50 ms) that advances

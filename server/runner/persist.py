@@ -27,9 +27,14 @@ class Persister:
         self.closing, self.on_exit = closing, on_exit
         self._last_frame: dict[tuple[str, str], float] = {}
         self._jobs: dict[str, str] = {}
+        self._keep_all: set[str] = set()  # episodes recording frames (`record_frames_hz`): no throttle
 
-    def episode_started(self, episode_id: str, job_id: str) -> None:
+    def episode_started(self, episode_id: str, job_id: str, keep_all_frames: bool = False) -> None:
+        """`keep_all_frames`: store every frame of this episode (its worker already sends them at
+        the job's `record_frames_hz`) instead of one per `frame_min_interval_s` and camera."""
         self._jobs[episode_id] = job_id
+        if keep_all_frames:
+            self._keep_all.add(episode_id)
         self.inbox.put((episode_id, "started", None))
 
     def stop(self) -> None:
@@ -87,9 +92,10 @@ class Persister:
     def _frame(self, ep_id: str, data: dict[str, Any]) -> None:
         key = (ep_id, data["camera"])
         last = self._last_frame.get(key)
-        if last is not None and data["t_wall"] - last < self.frame_min_interval_s:
-            return
-        self._last_frame[key] = data["t_wall"]
+        if ep_id not in self._keep_all:
+            if last is not None and data["t_wall"] - last < self.frame_min_interval_s:
+                return
+            self._last_frame[key] = data["t_wall"]
         self.store.add_frame(ep_id, data["seq"], data["camera"], float(data["t_sim"]), data["jpeg"])
 
     def _end(self, ep_id: str, kind: str, data: dict[str, Any]) -> None:
@@ -108,6 +114,7 @@ class Persister:
             for key in [k for k in self._last_frame if k[0] == ep_id]:
                 del self._last_frame[key]
             self._jobs.pop(ep_id, None)
+            self._keep_all.discard(ep_id)
             self.on_exit(ep_id)
         else:
             log.warning("unknown worker message %r for %s", kind, ep_id)

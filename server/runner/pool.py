@@ -68,7 +68,8 @@ def episode_worker_spec(ep: EpisodeRow, spec: dict[str, Any], data_dir: str,
         config["ablations"] = list(ep.variant.get("ablations") or [])
         config["schedule"] = ep.variant.get("schedule") or "concurrent"
     out = {"episode_id": ep.id, "task": ep.task, "seed": ep.seed, "clock": spec.get("clock"), "perturb": perturb,
-           "backend": spec.get("backend") or {"name": "oracle"}, "data_dir": data_dir, "config": config}
+           "backend": spec.get("backend") or {"name": "oracle"}, "data_dir": data_dir, "config": config,
+           "record_frames_hz": spec.get("record_frames_hz")}
     if robot is not None:
         out.update(robot=dict(robot), instruction=ep.instruction)
     return out
@@ -211,7 +212,8 @@ class JobRunner:
             self._workers[ep.id] = w
         self.store.mark_running(ep.id, proc.pid)
         self.store.refresh_job(ep.job_id)
-        self.persister.episode_started(ep.id, ep.job_id)
+        # a job that records frames at N Hz (sim time) keeps every frame its worker sends
+        self.persister.episode_started(ep.id, ep.job_id, keep_all_frames=bool(worker_spec.get("record_frames_hz")))
         threading.Thread(target=self._pump, args=(w,), name=f"pump-{ep.id}", daemon=True).start()
 
     def _pump(self, w: Worker) -> None:

@@ -152,7 +152,8 @@ def run_worker(spec: dict[str, Any], out: Connection, cmd: Connection) -> None:
         with TaskEnv(task, seed=int(spec["seed"]), clock=spec.get("clock") or task.clock) as env:
             summary = env.run_episode(config, backend=make_backend(spec.get("backend") or {}, env, spec["data_dir"],
                                                                    spec.get("endpoint")), sinks=[sink],
-                                      operator=operator, frame_sink=frame_sink, episode_id=spec["episode_id"])
+                                      operator=operator, frame_sink=frame_sink, episode_id=spec["episode_id"],
+                                      record_frames_hz=spec.get("record_frames_hz"))
         outbox.put(("done", summary))
     except BaseException as err:
         from server.runner.needs_clear import ArmNeedsClear
