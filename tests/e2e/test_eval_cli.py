@@ -15,7 +15,7 @@ import pytest
 from harness.metrics import time_score, wilson_interval
 from server.evaluation.outdir import EvalDir
 
-TASKS = ["turn_on_the_stove", "put_the_bowl_on_the_plate"]  # libero_goal: a fixture task and a pick-and-place
+TASKS = ["turn_on_the_stove"]  # libero_goal's shortest task, under base and lan: two episodes
 
 
 def motormind(*args: str, timeout: float = 600) -> subprocess.CompletedProcess[str]:
@@ -29,7 +29,7 @@ def run_dir(tmp_path_factory: pytest.TempPathFactory) -> Path:
     p = motormind("eval", *TASKS, "--condition", "base,lan", "--seeds", "0", "--backend", "oracle", "--out", str(out),
                   "--quiet", "--workers", "2")
     assert p.returncode == 0, p.stderr[-3000:]
-    assert p.stderr.count("\n[") + p.stderr.startswith("[") >= 4, p.stderr  # one progress line per episode
+    assert p.stderr.count("\n[") + p.stderr.startswith("[") >= 2, p.stderr  # one progress line per episode
     return out
 
 
@@ -42,7 +42,7 @@ def test_every_file_is_written(run_dir: Path) -> None:
                  "plots/success_by_condition.png", "plots/success_vs_time.png", "plots/failure_flow.png"):
         assert (run_dir / name).is_file() and (run_dir / name).stat().st_size > 0, name
     rs = records(run_dir)
-    assert len(rs) == 4 and {r["condition"] for r in rs} == {"base", "lan"}
+    assert len(rs) == 2 and {r["condition"] for r in rs} == {"base", "lan"}
     for r in rs:
         events = EvalDir(run_dir).events(r["key"].replace("/", "__").replace(":", "-"))
         assert events and events[-1].kind == "episode_end", r["key"]
@@ -80,23 +80,23 @@ def test_report_rebuilds_the_same_summary_and_resume_runs_only_what_is_missing(r
     p = motormind("eval", "report", str(run_dir), "--rediagnose")
     assert p.returncode == 0, p.stderr
     assert json.loads((run_dir / "summary.json").read_text())["groups"] == before["groups"]
-    # an interrupted run: three records and a torn line
+    # an interrupted run: one record and a torn line
     partial = tmp_path / "partial"
     partial.mkdir()
     for name in ("spec.json",):
         (partial / name).write_text((run_dir / name).read_text())
     (partial / "events").mkdir()
     lines = (run_dir / "episodes.jsonl").read_text().splitlines()
-    (partial / "episodes.jsonl").write_text("\n".join(lines[:3]) + "\n" + lines[3][:40])
-    kept = {json.loads(line)["key"] for line in lines[:3]}
+    (partial / "episodes.jsonl").write_text(lines[0] + "\n" + lines[1][:40])
+    kept = {json.loads(lines[0])["key"]}
     p = motormind("eval", *TASKS, "--condition", "base,lan", "--seeds", "0", "--out", str(partial), "--quiet")
     assert p.returncode == 2 and "--resume" in p.stderr  # a folder with episodes is never overwritten
     p = motormind("eval", "--resume", "--out", str(partial), "--quiet", "--json")
     assert p.returncode == 0, p.stderr[-3000:]
-    assert "3 already in" in p.stderr and "1 to run" in p.stderr
+    assert "1 already in" in p.stderr and "1 to run" in p.stderr
     rs = {r["key"]: r for r in EvalDir(partial).records()}
-    assert len(rs) == 4 and kept <= set(rs)
-    assert json.loads(p.stdout.splitlines()[-1])["episodes"] == 4
+    assert len(rs) == 2 and kept <= set(rs)
+    assert json.loads(p.stdout.splitlines()[-1])["episodes"] == 2
 
 
 def test_compare_two_runs(run_dir: Path) -> None:

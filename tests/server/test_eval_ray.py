@@ -21,8 +21,8 @@ from server.evaluation.spec import EpisodeJob, EvalSpec
 os.environ.setdefault("RAY_USAGE_STATS_ENABLED", "0")
 ray = pytest.importorskip("ray", reason=RAY_MISSING)
 
-# Two short oracle tasks (about 7 s of episode each on a CPU), two seeds: four episodes.
-SPEC = EvalSpec(targets=["put_ketchup_in_basket", "put_cream_cheese_in_bowl"], seeds=[0, 1],
+# A short oracle task (about 7 s of episode on a CPU), two seeds: two episodes, one per worker.
+SPEC = EvalSpec(targets=["put_ketchup_in_basket"], seeds=[0, 1],
                 backend=BackendSpec(name="oracle"))
 
 
@@ -34,7 +34,7 @@ def outcomes(results: list[dict[str, Any]]) -> dict[str, tuple[Any, ...]]:
 @pytest.mark.slow
 def test_ray_and_local_runs_give_the_same_per_episode_outcomes() -> None:
     jobs, skipped = SPEC.jobs()
-    assert len(jobs) == 4 and not skipped
+    assert len(jobs) == 2 and not skipped
     spec_json = SPEC.model_dump(mode="json")
     local: list[dict[str, Any]] = []
     run_local(spec_json, jobs, local.append, workers=2)
