@@ -8,7 +8,7 @@ from typing import Any
 from server.evaluation.outdir import EvalDir
 from server.evaluation.progress import Progress
 from server.evaluation.report import markdown
-from server.evaluation.spec import EvalSpec
+from server.evaluation.spec import EvalSpec, stem_of
 from server.evaluation.summary import summarize
 
 
@@ -55,7 +55,7 @@ def rediagnosed(out: EvalDir, records: list[dict[str, Any]]) -> list[dict[str, A
 
     fresh = []
     for r in records:
-        events = out.events(r["key"].replace("/", "__").replace(":", "-"))
+        events = out.events(stem_of(r["key"]))
         if events:
             d = diagnose(events, r["success"])
             r = {**r, "taxonomy": d.category, "outcome": d.outcome, "verifier_disagrees": d.verifier_disagrees,

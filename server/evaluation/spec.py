@@ -196,4 +196,9 @@ class EpisodeJob:
 
     @property
     def file_stem(self) -> str:
-        return self.key.replace("/", "__").replace(":", "-")
+        return stem_of(self.key)
+
+
+def stem_of(key: str) -> str:
+    """The file name stem of an episode key ("full/lan:1/task/3" -> "full__lan-1__task__3")."""
+    return key.replace("/", "__").replace(":", "-")

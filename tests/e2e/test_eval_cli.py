@@ -14,6 +14,7 @@ import pytest
 
 from harness.metrics import time_score, wilson_interval
 from server.evaluation.outdir import EvalDir
+from server.evaluation.spec import stem_of
 
 TASKS = ["turn_on_the_stove"]  # libero_goal's shortest task, under base and lan: two episodes
 
@@ -44,7 +45,7 @@ def test_every_file_is_written(run_dir: Path) -> None:
     rs = records(run_dir)
     assert len(rs) == 2 and {r["condition"] for r in rs} == {"base", "lan"}
     for r in rs:
-        events = EvalDir(run_dir).events(r["key"].replace("/", "__").replace(":", "-"))
+        events = EvalDir(run_dir).events(stem_of(r["key"]))
         assert events and events[-1].kind == "episode_end", r["key"]
         assert not any(e.kind == "scene_poses" for e in events)
         assert r["vlm_calls"] == sum(1 for e in events if e.kind == "vlm_call")
