@@ -75,9 +75,9 @@ ORACLE_GAPS: dict[str, tuple[bool, str]] = {
                                          "wall on the way down); 0/4 on seeds 0-3 with the release above the walls: "
                                          "the rim grasp closes on nothing on three, the mug is not let go over the "
                                          "basket on one"),
-    "reason_exclusion_not_red": (False, "3/10 on seeds 0-9 at 640x480 before the rim-grasp release above the "
-                                        "basket's walls, 3/4 on seeds 0-3 after it (the white-yellow mug stalled on "
-                                        "the basket's wall); the make-test seed now succeeds"),
+    "reason_exclusion_not_red": (False, "4/10 on seeds 0-9 at 640x480 with the rim-grasp release above the "
+                                        "basket's walls (3/10 before it: the white-yellow mug stalled on the "
+                                        "basket's wall); the make-test seed now succeeds"),
 }
 """Each of the 30 LIBERO tasks succeeds on its seed here. Known weak seeds, measured with
 bench/oracle_suites.py (README, Measurements): the top drawer with the bowl succeeds on 17 of
