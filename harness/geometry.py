@@ -93,3 +93,17 @@ def tilt_from_down_deg(rot: NDArray[np.float64]) -> float:
     """Angle between the tool's approach axis (its z) and straight down, in degrees."""
     approach = rot[:, 2]
     return math.degrees(math.acos(max(-1.0, min(1.0, -float(approach[2])))))
+
+
+def rotation_axis_angle(r: NDArray[np.float64]) -> tuple[NDArray[np.float64], float]:
+    """(unit axis, angle deg) of a rotation matrix."""
+    c = max(-1.0, min(1.0, (float(np.trace(r)) - 1.0) / 2.0))
+    angle = math.acos(c)
+    if angle < 1e-9:
+        return np.array([0.0, 0.0, 1.0]), 0.0
+    if angle > math.pi - 1e-6:
+        m = (r + np.eye(3)) / 2.0
+        axis = m[:, int(np.argmax(np.diag(m)))]
+    else:
+        axis = np.array([r[2, 1] - r[1, 2], r[0, 2] - r[2, 0], r[1, 0] - r[0, 1]])
+    return axis / np.linalg.norm(axis), math.degrees(angle)

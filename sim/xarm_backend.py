@@ -36,7 +36,8 @@ from typing import Literal
 import numpy as np
 from numpy.typing import NDArray
 
-from harness.geometry import axis_angle_matrix, rotation_angle_deg
+from harness.geometry import axis_angle_matrix, rotation_angle_deg, rotation_axis_angle
+from harness.motion_profile import trapezoid_duration, trapezoid_fraction
 from sim.armsim import CONTROL_DT, ArmSim, ControlHookError
 from sim.gripper import FLANGE_TO_TCP_M, MAX_GAP_M
 from sim.robot import SimRobot
@@ -46,45 +47,6 @@ SETTLE_S = 1.0  # after the profile ends, how long the arm may take to reach the
 REACHED_MM, REACHED_DEG = 0.3, 0.2
 STALL_MM = 15.0  # tracking error at which a move is stopped (blocked by an object)
 GRIP_STALL_SPAN_M = 0.0005
-
-
-def trapezoid_duration(distance: float, v_max: float, acc: float) -> float:
-    """Time to cover `distance` from rest to rest with speed cap `v_max` and acceleration `acc`."""
-    if distance <= 0.0:
-        return 0.0
-    if distance <= v_max * v_max / acc:
-        return 2.0 * math.sqrt(distance / acc)
-    return distance / v_max + v_max / acc
-
-
-def trapezoid_fraction(t: float, distance: float, v_max: float, acc: float) -> float:
-    """The fraction of `distance` covered after `t` seconds (0..1)."""
-    total = trapezoid_duration(distance, v_max, acc)
-    if distance <= 0.0 or t >= total:
-        return 1.0
-    v_peak = min(v_max, math.sqrt(distance * acc))
-    t_acc = v_peak / acc
-    if t < t_acc:
-        s = 0.5 * acc * t * t
-    elif t < total - t_acc:
-        s = 0.5 * acc * t_acc * t_acc + v_peak * (t - t_acc)
-    else:
-        s = distance - 0.5 * acc * (total - t) ** 2
-    return min(1.0, max(0.0, s / distance))
-
-
-def axis_angle(r: NDArray[np.float64]) -> tuple[NDArray[np.float64], float]:
-    """(unit axis, angle deg) of a rotation matrix."""
-    c = max(-1.0, min(1.0, (float(np.trace(r)) - 1.0) / 2.0))
-    angle = math.acos(c)
-    if angle < 1e-9:
-        return np.array([0.0, 0.0, 1.0]), 0.0
-    if angle > math.pi - 1e-6:
-        m = (r + np.eye(3)) / 2.0
-        axis = m[:, int(np.argmax(np.diag(m)))]
-    else:
-        axis = np.array([r[2, 1] - r[1, 2], r[0, 2] - r[2, 0], r[1, 0] - r[0, 1]])
-    return axis / np.linalg.norm(axis), math.degrees(angle)
 
 
 @dataclass
@@ -154,7 +116,7 @@ class MujocoXArmBackend:
         start = self._measured.flange @ self._site
         goal = np.asarray(target_tcp, float) @ np.linalg.inv(np.asarray(tool, float)) @ self._site
         delta = goal[:3, 3] - start[:3, 3]
-        axis, angle = axis_angle(goal[:3, :3] @ start[:3, :3].T)
+        axis, angle = rotation_axis_angle(goal[:3, :3] @ start[:3, :3].T)
         lin = (float(np.linalg.norm(delta)), speed_mm_s, acc_mm_s2)
         rot = (angle, rot_speed_deg_s, acc_mm_s2)  # the fake's convention: one acceleration number
         profile = lin if trapezoid_duration(*lin) >= trapezoid_duration(*rot) else rot

@@ -5,7 +5,6 @@ trapezoidal velocity profiles, a gripper that stalls on an object of a given wid
 
 from __future__ import annotations
 
-import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Protocol, runtime_checkable
@@ -14,7 +13,8 @@ import numpy as np
 from numpy.typing import NDArray
 
 from hardware.xarm.kinematics import JOINT_LIMITS_DEG, SAFE_HOME_DEG, Joints, Mat4, flange_matrix
-from harness.geometry import axis_angle_matrix
+from harness.geometry import axis_angle_matrix, rotation_axis_angle
+from harness.motion_profile import trapezoid_duration, trapezoid_fraction
 
 GRIPPER_SPEED_MM_S = 60.0
 
@@ -54,46 +54,6 @@ class MotionBackend(Protocol):
     def grip(self, target_mm: float, speed_mm_s: float) -> None: ...
 
     def gripper_width_mm(self) -> float: ...
-
-
-def trapezoid_duration(distance: float, v_max: float, acc: float) -> float:
-    """Time to cover `distance` from rest to rest with speed cap `v_max` and acceleration `acc`."""
-    if distance <= 0.0:
-        return 0.0
-    if distance <= v_max * v_max / acc:  # triangular: never reaches v_max
-        return 2.0 * math.sqrt(distance / acc)
-    return distance / v_max + v_max / acc
-
-
-def trapezoid_fraction(t: float, distance: float, v_max: float, acc: float) -> float:
-    """The fraction of `distance` covered after `t` seconds (0..1)."""
-    total = trapezoid_duration(distance, v_max, acc)
-    if distance <= 0.0 or t >= total:
-        return 1.0
-    v_peak = min(v_max, math.sqrt(distance * acc))
-    t_acc = v_peak / acc
-    if t < t_acc:
-        s = 0.5 * acc * t * t
-    elif t < total - t_acc:
-        s = 0.5 * acc * t_acc * t_acc + v_peak * (t - t_acc)
-    else:
-        rest = total - t
-        s = distance - 0.5 * acc * rest * rest
-    return min(1.0, max(0.0, s / distance))
-
-
-def rotation_axis_angle(r: NDArray[np.float64]) -> tuple[NDArray[np.float64], float]:
-    """(unit axis, angle deg) of a rotation matrix."""
-    c = max(-1.0, min(1.0, (float(np.trace(r)) - 1.0) / 2.0))
-    angle = math.acos(c)
-    if angle < 1e-9:
-        return np.array([0.0, 0.0, 1.0]), 0.0
-    if angle > math.pi - 1e-6:
-        m = (r + np.eye(3)) / 2.0
-        axis = m[:, int(np.argmax(np.diag(m)))]
-    else:
-        axis = np.array([r[2, 1] - r[1, 2], r[0, 2] - r[2, 0], r[1, 0] - r[0, 1]])
-    return axis / np.linalg.norm(axis), math.degrees(angle)
 
 
 def solve_ik(target_flange: Mat4, seed_deg: Joints, iterations: int = 60) -> NDArray[np.float64]:

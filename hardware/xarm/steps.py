@@ -22,8 +22,8 @@ import numpy as np
 from hardware.config import HardwareConfig
 from hardware.errors import ArmFault
 from hardware.xarm.codes import api_code, controller_error, gripper_error
-from hardware.xarm.motion_backend import trapezoid_duration
 from harness.geometry import axis_angle_matrix, matrix_to_rpy, rotation_angle_deg, rpy_to_matrix
+from harness.motion_profile import trapezoid_duration
 from harness.robot import (
     ActionOutcome,
     CancelToken,

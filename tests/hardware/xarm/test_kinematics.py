@@ -8,8 +8,9 @@ import numpy as np
 
 from hardware.config import ArmConfig
 from hardware.xarm.kinematics import SAFE_HOME_DEG, flange_matrix, pose_error, tcp_pose
-from hardware.xarm.motion_backend import TrapezoidalBackend, solve_ik, trapezoid_duration, trapezoid_fraction
+from hardware.xarm.motion_backend import TrapezoidalBackend, solve_ik
 from harness.geometry import rpy_to_matrix
+from harness.motion_profile import trapezoid_duration, trapezoid_fraction
 
 # xarm_ros2 xarm6_default_kinematics.yaml: joint origins xyz (mm) / rpy (rad), every joint about local z.
 URDF = [((0, 0, 267), (0, 0, 0)), ((0, 0, 0), (-math.pi / 2, 0, 0)), ((53.5, -284.5, 0), (0, 0, 0)),
