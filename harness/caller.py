@@ -20,7 +20,12 @@ class CallAbandoned(HarnessError):
 
 
 class RoleCaller:
-    """Routes role requests to a backend (optionally one per role) and counts the calls."""
+    """Routes role requests to a backend (optionally one per role) and counts the calls.
+
+    `calls` counts the calls the episode's log records (one `vlm_call` event each; a late answer
+    to an abandoned call adds a second, discarded event but no second count). A call still in
+    flight when the episode seals its caller (`seal()`, just before it builds its result) is
+    neither counted nor recorded, so the result's `vlm_calls` always equals the log's count."""
 
     def __init__(self, backend: VLM, log: EventLog, per_role: dict[str, VLM] | None = None) -> None:
         self.backend = backend
@@ -29,6 +34,21 @@ class RoleCaller:
         self._lock = threading.Lock()
         self.calls = 0
         self.failures = 0
+        self._sealed = False
+
+    def seal(self) -> None:
+        """The episode is ending: calls that finish from now on are not counted or recorded."""
+        with self._lock:
+            self._sealed = True
+
+    def _record(self, payload: VLMCallPayload, count: bool) -> None:
+        """Emit a call's event and count it, atomically with respect to `seal()`."""
+        with self._lock:
+            if self._sealed:
+                return
+            if count:
+                self.calls += 1
+            self.log.emit(payload)
 
     def backend_for(self, role: str) -> VLM:
         return self.per_role.get(role, self.backend)
@@ -55,8 +75,9 @@ class RoleCaller:
             if abandon.is_set():
                 abandoned.set()
                 backend = self.backend_for(request.role)
-                self.log.emit(VLMCallPayload(role=request.role, backend=backend.name, oracle=backend.is_oracle,
-                                             ok=False, error="abandoned: the episode was stopped", discarded=True))
+                self._record(VLMCallPayload(role=request.role, backend=backend.name, oracle=backend.is_oracle,
+                                            ok=False, error="abandoned: the episode was stopped", discarded=True),
+                             count=True)
                 raise CallAbandoned(f"{request.role} call abandoned: the episode was stopped")
         if "error" in box:
             raise box["error"]
@@ -64,24 +85,22 @@ class RoleCaller:
 
     def _call(self, request: VLMRequest[T], abandoned: threading.Event | None) -> VLMResult[T]:
         backend = self.backend_for(request.role)
-        with self._lock:
-            self.calls += 1
         try:
             result = backend.call(request)
         except VLMError as err:
             with self._lock:
                 self.failures += 1
             if not (abandoned is not None and abandoned.is_set()):
-                self.log.emit(VLMCallPayload(role=request.role, backend=backend.name, oracle=backend.is_oracle,
-                                             ok=False, error=str(err)))
+                self._record(VLMCallPayload(role=request.role, backend=backend.name, oracle=backend.is_oracle,
+                                            ok=False, error=str(err)), count=True)
             raise
         late = abandoned is not None and abandoned.is_set()
         if late and self.log.closed:
             return result  # the episode has ended: nothing more is recorded
-        self.log.emit(VLMCallPayload(
+        self._record(VLMCallPayload(
             role=request.role, backend=result.backend, model=result.model, oracle=backend.is_oracle,
             ok=True, latency_s=round(result.latency_s, 4), prompt_tokens=result.prompt_tokens,
             completion_tokens=result.completion_tokens, attempts=result.attempts, raw_text=result.raw_text,
             discarded=late,
-        ))
+        ), count=not late)
         return result

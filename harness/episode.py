@@ -130,6 +130,7 @@ class Episode:
             status, failure, detail = end.status, end.failure, end.detail
         finally:
             self.memory.close()
+        self.caller.seal()  # a monitor call still in flight is neither counted nor recorded
         result = EpisodeResult(
             episode_id=self.id, instruction=self.instruction, status=status, agent_done=agent_done,
             failure=failure, failure_detail=detail, cycles=self.cycles, vlm_calls=self.caller.calls,
