@@ -153,16 +153,29 @@ def _off_mm(cam: CameraModel, point: NDArray[np.float64], box: Box) -> float:
 OCCLUSION_OFF_MM = 15.0
 """A fixed view whose box centre misses the others' point by more than this (mm) is set aside."""
 AGREE_MM = 6.0
-"""...provided the other views agree with each other within this."""
+"""...provided the other views agree with each other within this..."""
+CUT_FRACTION = 0.6
+"""...and its box looks cut: its longer side, in mm at the point's range, under this fraction of
+the smallest such extent among the others. Two views of a large flat thing (a plate seen from
+the front and from above) can agree with each other on a point 50 mm above it while the third,
+whole view is right; only a box an occluder has cut to a sliver is set aside."""
+
+
+def _extent_mm(cam: CameraModel, point: NDArray[np.float64], box: Box) -> float:
+    """A box's longer side in millimetres at the point's range."""
+    px = max(box[2] - box[0], box[3] - box[1])
+    return float(px) * float(np.linalg.norm(cam.pose[:3, 3] - point)) / cam.fx
 
 
 def _occluded_view(fixed: list[str], boxes: dict[str, Box], cameras: dict[str, CameraModel]) -> str | None:
     """With three or more fixed views: the one view whose box centre misses the point the others
     triangulate by more than `OCCLUSION_OFF_MM` while those others agree within `AGREE_MM`
-    (the worst such view). A box cut by an occluder (the bowl behind a bottle, seen as a
-    13 x 5 px sliver from the side) has its centre off the object's middle; averaged in, it
-    pulled the estimate 17 mm sideways and 33 mm up, more than a rim grasp tolerates. None
-    when no single view stands out."""
+    and whose box looks cut (`CUT_FRACTION`; the worst such view). A box cut by an occluder
+    (the bowl behind a bottle, seen as a 13 x 5 px sliver from the side: 38 mm against the
+    others' 108) has its centre off the object's middle; averaged in, it pulled the estimate
+    17 mm sideways and 33 mm up, more than a rim grasp tolerates. A whole view is never set
+    aside (a plate seen whole from the side, 121 mm against the others' 83 and 148: dropping
+    it put the plate 50 mm off and 49 mm up). None when no single view stands out."""
     if len(fixed) < 3:
         return None
     best: tuple[float, str] | None = None
@@ -174,7 +187,9 @@ def _occluded_view(fixed: list[str], boxes: dict[str, Box], cameras: dict[str, C
         tri = np.mean(points, axis=0)
         agree = max(_off_mm(cameras[m], tri, boxes[m]) for m in rest)
         off = _off_mm(cameras[n], tri, boxes[n])
-        if agree <= AGREE_MM and off > OCCLUSION_OFF_MM and (best is None or off > best[0]):
+        cut = _extent_mm(cameras[n], tri, boxes[n]) < CUT_FRACTION * min(_extent_mm(cameras[m], tri, boxes[m])
+                                                                          for m in rest)
+        if agree <= AGREE_MM and off > OCCLUSION_OFF_MM and cut and (best is None or off > best[0]):
             best = (off, n)
     return None if best is None else best[1]
 

@@ -140,3 +140,29 @@ def test_a_view_cut_by_an_occluder_is_set_aside(monkeypatch: pytest.MonkeyPatch)
     # three views that agree keep all three
     agreeing = {c: b for c, b in boxes.items() if c != "side"}
     assert locate("bowl", agreeing, cams).method == "triangulated"  # type: ignore[arg-type,union-attr]
+
+
+def test_a_whole_view_is_not_set_aside_when_two_others_agree_on_a_wrong_point(monkeypatch: pytest.MonkeyPatch) -> None:
+    """libero_spatial's bowl on the ramekin, seed 2: the plate, a large flat disk, seen whole by all
+    three fixed cameras. The front and agentview box centres agree with each other on a point
+    49 mm above the table and 50 mm off the plate's centre; the side view disagrees with them
+    because it is right. Setting it aside placed the bowl 37 mm off the plate on 7 of 10 seeds;
+    only a box cut to a sliver (test above) is set aside now."""
+    from sim.cameras import IMAGE_SIZE_ENV
+    from sim.env import LIBERO_CAMERAS, TaskEnv
+    from sim.tasks import get_task
+
+    monkeypatch.setenv(IMAGE_SIZE_ENV, "640x480")
+    fixed = [c for c in LIBERO_CAMERAS if c != "wrist"]
+    with TaskEnv(get_task("pick_up_the_black_bowl_on_the_ramekin_and_place_it_on_the_plate"), seed=2) as env:
+        robot = env.robot
+        obs = robot.observe()
+        cams = {n: f.camera for n, f in obs.frames.items() if n in fixed}
+        truth = bbox_centre_mm(robot.snapshot().objects["plate_1"])
+        boxes = {d["camera"]: tuple(d["box"]) for d in locate_boxes(robot.segmentation, "plate_1", fixed)["detections"]}
+    assert set(boxes) == set(fixed)
+    without_side = locate("plate", {c: b for c, b in boxes.items() if c != "side"}, cams)  # type: ignore[arg-type]
+    assert without_side is not None and math.dist(without_side.position_mm[:2], truth[:2]) > 40.0
+    est = locate("plate", boxes, cams)  # type: ignore[arg-type]
+    assert est is not None and est.method == "triangulated" and "side" in est.views
+    assert math.dist(est.position_mm[:2], truth[:2]) < 25.0, (est.position_mm, truth)
