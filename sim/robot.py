@@ -13,6 +13,10 @@ advances physics: each 50 ms step of a running RobotStep, and each idle tick in 
 (never while idle in paused mode, where the world is frozen). While a step runs, the thread also
 re-renders the cameras into the `latest_observation()` slot when its `FramePublisher`
 (`sim/publisher.py`: `publish_hz`, `publish_demand_s`) says a frame is due.
+
+The dashboard's frames are not those: `live_stream(sink)` makes a `sim.live_stream.LiveStream`,
+which renders small frames on a thread of its own, only while watched, from state the stepping
+thread copies after each control period (the model's observations stay as they are).
 """
 
 from __future__ import annotations
@@ -35,8 +39,9 @@ from sim.armsim import ArmSim, ControlHookError
 from sim.cameras import DEPTH_CAMERAS, camera_model, observed_cameras
 from sim.cameras import image_size as image_size_setting
 from sim.clock import ClockStats, RealtimeClock
-from sim.errors import SimClosed, UnknownObject
+from sim.errors import SimClosed, SimError, UnknownObject
 from sim.hooks import ControlHook, ControlHooks
+from sim.live_stream import LiveStream, StreamSink
 from sim.motion import MotionExecutor, SpeedLimits
 from sim.profile import ProfileSnapshot
 from sim.publisher import FramePublisher
@@ -91,6 +96,7 @@ class SimRobot:
         self._idle_fault: ControlHookError | None = None  # a hook failed while idle: the next step reports it
         self._executing = False  # stepping-thread only
         self._recorder: FrameRecorder | None = None  # set and read on the stepping thread only
+        self._live: LiveStream | None = None  # the dashboard's stream (`live_stream`), set on the stepping thread
         self._clock: RealtimeClock | None = RealtimeClock() if clock == "realtime" else None
         ready: Future[None] = Future()
         self._thread = threading.Thread(target=self._main, args=(ready,), name=f"{name}-sim", daemon=True)
@@ -157,6 +163,9 @@ class SimRobot:
         with self._lock:
             self._state = state
             self._t_sim = float(self._sim.data.time)
+        live = self._live
+        if live is not None:
+            live.on_tick(self._sim.data)  # a copy of the state while watched, nothing otherwise
 
     def _after_tick(self) -> None:
         """After each control period that advanced physics: hooks, then state (and, while a step
@@ -243,6 +252,16 @@ class SimRobot:
     def observe(self) -> Observation:
         return self.run_on_sim_thread(self._render)
 
+    def warm_up(self) -> None:
+        """Render every camera once without publishing, before an episode starts. The first render
+        builds the GL context and uploads the textures, holding the GIL for ~150 ms here: inside
+        the episode it delayed an operator command arriving in its first moments past 100 ms."""
+        def render_all(sim: ArmSim) -> None:
+            for cam in self.camera_names:
+                sim.rig.rgb(sim.data, cam, self.image_size)
+
+        self.run_on_sim_thread(render_all)
+
     def latest_observation(self) -> Observation | None:
         """The last published observation, without rendering (for monitors and dashboards).
         While a step runs it is at most 1/publish_hz s (sim time) old once readers keep asking
@@ -280,6 +299,25 @@ class SimRobot:
                 FrameRecorder(hz, listener, float(sim.data.time))
 
         self.run_on_sim_thread(arm)
+
+    def live_stream(self, sink: StreamSink) -> LiveStream:
+        """The dashboard's stream of this robot (`sim.live_stream`): frames at the stream's own size
+        and rate, rendered on the stream's own thread, and poses, handed to `sink` while someone
+        `watch()`es it. One per robot; closed with it. Nothing is rendered until the first watch."""
+        def make(sim: ArmSim) -> LiveStream:
+            if self._live is not None:
+                raise SimError(f"{self.name} already has a live stream")
+            bodies = scene_stream.moving_bodies(sim)
+            self._live = LiveStream(sim.model, self.camera_names, bodies, scene_stream.body_names(sim, bodies),
+                                    sim.tcp_site, sink, paused=self.clock == "paused", lag_s=self._lag_s,
+                                    name=f"{self.name}-stream")
+            return self._live
+
+        return self.run_on_sim_thread(make)
+
+    def _lag_s(self) -> float:
+        stats = self.clock_stats()
+        return 0.0 if stats is None else stats.lag_s
 
     def add_control_hook(self, fn: ControlHook) -> None:
         """Run `fn(sim)` on the stepping thread after every control period (50 ms) that advances
@@ -380,6 +418,8 @@ class SimRobot:
         self._stop.set()
         self._jobs.put(None)
         self._thread.join(timeout=10)
+        if self._live is not None:
+            self._live.close()
 
     def __enter__(self) -> SimRobot:
         return self

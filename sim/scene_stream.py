@@ -106,6 +106,25 @@ def poses(sim: ArmSim, bodies: list[int]) -> dict[str, BodyPose]:
     return out
 
 
+def body_names(sim: ArmSim, bodies: list[int]) -> list[str]:
+    """The names `poses` gives `bodies`, then "tcp": the rows of `pose_array`."""
+    return [_body_name(sim.model, b) for b in bodies] + ["tcp"]
+
+
+def pose_array(model: mujoco.MjModel, data: mujoco.MjData, bodies: list[int], tcp_site: int) -> np.ndarray:
+    """The poses of `poses` as one array, one row per body of `body_names` (x, y, z in mm, then
+    w, x, y, z), rounded as `poses` rounds them: a vectorised read cheap enough for the stepping
+    thread to take 20 times a second (the dashboard's live stream, `sim.live_stream`)."""
+    rows = np.empty((len(bodies) + 1, 7))
+    rows[:-1, :3] = np.round(data.xpos[bodies] * 1000.0, 2)
+    rows[:-1, 3:] = np.round(data.xquat[bodies], 5)
+    quat = np.zeros(4)
+    mujoco.mju_mat2Quat(quat, data.site_xmat[tcp_site])
+    rows[-1, :3] = np.round(data.site_xpos[tcp_site] * 1000.0, 2)
+    rows[-1, 3:] = np.round(quat, 5)
+    return rows
+
+
 class PoseStreamer:
     """A control hook that emits body poses every `period_s` of sim time (default 10 Hz)."""
 

@@ -24,12 +24,14 @@ import viser
 
 from web.control_protocol import Control
 from web.operator_panel import model_choices
+from web.stream_stats import StreamStats
 from web.view import View
 
 log = logging.getLogger("motormind.dashboard")
 ROLE_HEADER = "X-MotorMind-Role"
 SECRET_HEADER = "X-MotorMind-Proxy"
 REFRESH_S = 1.0
+IDLE_S = 0.02
 ROLES = ("viewer", "operator")
 
 
@@ -42,6 +44,7 @@ class Dashboard:
         self.model_choices = model_choices(control.endpoints())
         self.episode_info: dict[str, dict[str, Any]] = {}
         self.views: dict[int, View] = {}
+        self.stream_stats = StreamStats()  # the live stream's stages and counts, over every view (bench/stream.py)
         self._queue: queue.Queue[tuple[Callable[..., None], tuple[Any, ...]]] = queue.Queue()
         self._closing = threading.Event()
         self._next_refresh = 0.0
@@ -98,8 +101,9 @@ class Dashboard:
 
     def _run(self) -> None:
         while not self._closing.is_set():
-            try:
-                items = [self._queue.get(timeout=0.02)]
+            waits = [w for w in (v.wait_s() for v in list(self.views.values())) if w is not None]
+            try:  # wake for the next item, or when a changed view may redraw (at most IDLE_S apart)
+                items = [self._queue.get(timeout=min([IDLE_S, *waits]) or 0.001)]
             except queue.Empty:
                 items = []
             while len(items) < 500:

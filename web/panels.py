@@ -6,7 +6,6 @@ devtools) can read without parsing prose. Everything that came from a model is e
 
 from __future__ import annotations
 
-import base64
 from html import escape
 from typing import Any
 
@@ -96,11 +95,17 @@ def latency_panel(s: EpisodeState) -> str:
             f'<div style="color:#666">{log}</div></div>')
 
 
-def camera_panel(camera: str, jpeg: bytes | None, seq: int, t_wall: float) -> str:
-    """A camera image as an inline JPEG: no decode or re-encode on the way to the browser."""
-    marker = _attrs(mm_camera=camera, seq=seq, tw=f"{t_wall:.6f}")
-    if jpeg is None:
+def camera_panel(camera: str, uri: str | None, *, source: str = "event", key: int = -1, t_shown: float = 0.0,
+                 t_render: float = 0.0, t_drawn: float = 0.0) -> str:
+    """A camera image as an inline JPEG (`uri`: its data URI; no decode or re-encode on the way to
+    the browser). The marker says where it came from (`source` "live": the dashboard's stream,
+    `key` its frame number; "event": an episode frame event, `key` its seq) and its wall-clock
+    times: `tw` the moment it shows (the copied state; an event frame's encoding), `tr` its render,
+    `td` when this panel was drawn (bench/stream.py times the stages after it in the browser)."""
+    marker = _attrs(mm_camera=camera, src=source, key=f"{source}:{key}", seq=key, tw=f"{t_shown:.6f}",
+                    tr=f"{t_render:.6f}", td=f"{t_drawn:.6f}")
+    if uri is None:
         return f'<div {marker} style="{BOX}"><b>{escape(camera)}</b>: <i>no image</i></div>'
-    src = "data:image/jpeg;base64," + base64.b64encode(jpeg).decode()
-    return (f'<div style="{BOX}"><b>{escape(camera)}</b> <small>#{seq}</small><br>'
-            f'<img {marker} src="{src}" style="width:100%;image-rendering:auto"/></div>')
+    label = "live" if source == "live" else f"#{key}"
+    return (f'<div style="{BOX}"><b>{escape(camera)}</b> <small>{label}</small><br>'
+            f'<img {marker} src="{uri}" style="width:100%;image-rendering:auto"/></div>')

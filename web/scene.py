@@ -1,6 +1,11 @@
 """The 3D mirror: bodies and geoms from `scene_description`, poses from `scene_poses`, camera
 frustums with their images, the proposed action path and the Locator's target with its rays.
 
+Poses have two sources: the episode's `scene_poses` events (10 Hz, stored, what a replay shows)
+and, live, the dashboard stream's poses (20 Hz, never stored; web/live.py). `sync` applies
+whichever set is the newer in sim time, so the faster stream leads while it runs and the events
+take over when it stops; a body whose pose did not change is not sent to viser again.
+
 It draws into any viser `SceneApi` (the server's, or one client's), in metres (events are mm).
 """
 
@@ -14,6 +19,7 @@ import viser
 import viser.transforms as tf
 
 from harness.events import BodyPose, SceneCamera, SceneDescriptionPayload, SceneGeom, TargetEstimatePayload
+from web.live import LivePoses
 from web.state import EpisodeState
 
 ROOT = "/mm"
@@ -48,7 +54,9 @@ class SceneMirror:
         self._cameras: dict[str, SceneCamera] = {}
         self._frustums: dict[str, Any] = {}
         self._wrist_pending: dict[str, dict[str, Any]] = {}
-        self._poses_seq = -1
+        self._poses_key: tuple[str, int] = ("", -1)
+        self._applied: dict[str, BodyPose] = {}
+        self.poses_applied = 0  # pose sets sent to viser (events and stream alike)
         self._path_key: tuple[str, int] = ("", -1)
         self._target_key: tuple[str, int] = ("", -1)
         self.built = False
@@ -65,7 +73,8 @@ class SceneMirror:
         self._frustums.clear()
         self._cameras.clear()
         self._wrist_pending.clear()
-        self._key, self._poses_seq, self.built = None, -1, False
+        self._applied.clear()
+        self._key, self._poses_key, self.built = None, ("", -1), False
         self._path_key, self._target_key = ("", -1), ("", -1)
 
     def _remove(self, name: str) -> None:
@@ -74,14 +83,22 @@ class SceneMirror:
             handle.remove()
             setattr(self, f"_h_{name}", None)
 
-    def sync(self, s: EpisodeState) -> None:
+    def sync(self, s: EpisodeState, live: LivePoses | None = None) -> bool:
+        """Bring the scene up to `s` (and the stream's `live` poses, when newer); True when the
+        stream's poses were the ones applied."""
         key = (s.episode_id, s.scene_seq)
         if s.scene is not None and key != self._key:
             self.clear()
             self._build(s.scene)
             self._key = key
-        if s.poses_seq != self._poses_seq:
-            self._poses_seq = s.poses_seq
+        streamed = False
+        if live is not None and live.t_sim >= s.poses_t_sim:
+            if ("live", live.index) != self._poses_key and self.built:
+                self._poses_key = ("live", live.index)
+                self._apply_poses(live.bodies)
+                streamed = True
+        elif ("event", s.poses_seq) != self._poses_key and self.built:
+            self._poses_key = ("event", s.poses_seq)
             self._apply_poses(s.poses)
         if (s.episode_id, s.path_seq) != self._path_key:
             self._path_key = (s.episode_id, s.path_seq)
@@ -89,6 +106,7 @@ class SceneMirror:
         if (s.episode_id, s.target_seq) != self._target_key:
             self._target_key = (s.episode_id, s.target_seq)
             self._draw_target(s.target)
+        return streamed
 
     def _ensure_root(self) -> None:
         if self._root is None:
@@ -157,7 +175,11 @@ class SceneMirror:
     def _apply_poses(self, poses: dict[str, BodyPose]) -> None:
         if not self.built:
             return
+        self.poses_applied += 1
         for name, pose in poses.items():
+            if self._applied.get(name) == pose:
+                continue
+            self._applied[name] = pose
             frame = self._body_frame(name)
             frame.position = np.asarray(pose.pos_mm, dtype=float) * MM
             frame.wxyz = np.asarray(pose.quat_wxyz, dtype=float)
@@ -170,6 +192,10 @@ class SceneMirror:
             self._frustums[name] = self.scene.add_camera_frustum(
                 f"{parent}/cam_{_name(name)}", wxyz=rel.rotation().wxyz, position=rel.translation(), **pending["args"])
             del self._wrist_pending[name]
+
+    def pose_of(self, body: str) -> BodyPose | None:
+        """The pose last sent to viser for `body` (None: none yet)."""
+        return self._applied.get(body)
 
     def set_camera_image(self, camera: str, rgb: np.ndarray) -> None:
         frustum = self._frustums.get(camera)

@@ -1,13 +1,23 @@
 """The reverse proxy to viser (which listens on 127.0.0.1 only): HTTP pages streamed through, and
 the page's WebSocket bridged both ways with viser's subprotocol kept. The proxy tells viser the
 client's role in headers it signs with a secret shared in-process. Authorisation is the caller's
-job (`server/routes/dashboard.py`)."""
+job (`server/routes/dashboard.py`).
+
+A slow browser must get fewer camera frames, not a backlog: the bridge reads from viser only as
+fast as the browser takes (it awaits each send), and holds at most `UPSTREAM_QUEUE` messages
+from viser meanwhile (websockets' default is 16, each a window of viser updates that may carry
+several images), so the backpressure reaches viser soon, whose per-client buffer then keeps
+only the newest update of each panel. `STATS` counts what went to browsers and how long the
+sends took (bench/stream.py prints it)."""
 
 from __future__ import annotations
 
 import asyncio
 import contextlib
+import threading
+import time
 from collections.abc import AsyncIterator
+from dataclasses import dataclass, field
 
 import httpx
 import websockets
@@ -17,6 +27,31 @@ from fastapi.responses import StreamingResponse
 from starlette.background import BackgroundTask
 
 PASSED_HEADERS = ("content-type", "content-encoding", "content-length")
+UPSTREAM_QUEUE = 2
+
+
+@dataclass
+class ProxyStats:
+    """Messages and bytes the bridges passed to browsers, and the seconds spent sending them (a
+    send that waits for a slow browser counts its wait)."""
+
+    messages: int = 0
+    bytes: int = 0
+    send_s: float = 0.0
+    _lock: threading.Lock = field(default_factory=threading.Lock, repr=False)
+
+    def add(self, size: int, seconds: float) -> None:
+        with self._lock:
+            self.messages += 1
+            self.bytes += size
+            self.send_s += seconds
+
+    def snapshot(self) -> dict[str, float]:
+        with self._lock:
+            return {"messages": self.messages, "bytes": self.bytes, "send_s": self.send_s}
+
+
+STATS = ProxyStats()  # this process's bridges, all of them
 
 
 async def forward_page(port: int, path: str, accept_encoding: str, secret: str) -> StreamingResponse:
@@ -52,7 +87,7 @@ async def bridge_socket(ws: WebSocket, port: int, role: str, secret: str) -> Non
         upstream = await websockets.asyncio.client.connect(
             f"ws://127.0.0.1:{port}/", subprotocols=offered or None,  # type: ignore[arg-type]
             additional_headers={ROLE_HEADER: role, SECRET_HEADER: secret}, max_size=None, compression=None,
-            open_timeout=10)
+            open_timeout=10, max_queue=UPSTREAM_QUEUE)
     except Exception as err:
         await ws.accept()
         await ws.close(1011, f"dashboard unreachable: {type(err).__name__}")
@@ -71,10 +106,12 @@ async def bridge_socket(ws: WebSocket, port: int, role: str, secret: str) -> Non
     async def to_browser() -> None:
         with contextlib.suppress(websockets.ConnectionClosed):
             async for data in upstream:
+                t0 = time.perf_counter()
                 if isinstance(data, bytes):
                     await ws.send_bytes(data)
                 else:
                     await ws.send_text(data)
+                STATS.add(len(data), time.perf_counter() - t0)
 
     tasks = [asyncio.create_task(to_viser()), asyncio.create_task(to_browser())]
     try:

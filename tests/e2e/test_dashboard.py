@@ -84,7 +84,7 @@ def test_operator_launches_sees_frames_and_plan_changes_prompt_and_stops(page: A
     page.get_by_role("button", name="Launch", exact=True).click()
     episode = wait_until("the launched episode", lambda: (attr(page, "[data-mm=status]", "data-episode") or None))
     wait_until("the plan", lambda: int(attr(page, "[data-mm=plan]", "data-subgoals") or 0) > 0)
-    seqs = {attr(page, "img[data-mm-camera=front]", "data-seq") or ""}
+    seqs = {attr(page, "img[data-mm-camera=front]", "data-key") or ""}
     # The prompt goes in as soon as the plan is up: on a slow machine, waiting for frames and
     # screenshots first can outlast the whole episode, and a prompt to an ended episode is refused.
     page.get_by_role("tab", name="Live").click()
@@ -94,7 +94,7 @@ def test_operator_launches_sees_frames_and_plan_changes_prompt_and_stops(page: A
     assert "bbq sauce" in page.locator("[data-mm=status]").inner_text()
 
     def front_image_changed() -> bool:
-        seqs.add(attr(page, "img[data-mm-camera=front]", "data-seq") or "")
+        seqs.add(attr(page, "img[data-mm-camera=front]", "data-key") or "")
         return len(seqs - {""}) >= 2
 
     wait_until("the front camera image to change", front_image_changed)

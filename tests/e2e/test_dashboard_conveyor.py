@@ -8,6 +8,12 @@ The page's scene is read through three.js's devtools hook: every `THREE.Scene` a
 the scenes viser draws. Viser's nodes carry no names there, so a mesh is found by what the mirror
 (`web/scene.py`) gives it: its box dimensions and colour. Positions are read in the mirror's frame
 (the robot base frame: the group the found meshes share, below viser's z-up rotation), in mm.
+
+While the belt runs the scene never stands still, so the dashboard's live stream (sim/live_stream.py)
+renders all the time: the front camera's panel must show a flow of distinct stream frames, not a
+slide show: `LIVE_FRAMES` in `LIVE_WINDOW_S` of the page's clock, 1.5 a second, well under the 10
+the stream aims at (a loaded two-core machine whose Chromium draws WebGL on the CPU showed 6), so
+the test checks that frames flow, not how fast this machine is.
 """
 
 from __future__ import annotations
@@ -39,6 +45,18 @@ TASK = "conveyor_red_mug_basket"  # suite dynamic_manipulation: the belt runs al
 OPERATOR, VIEWER = "op-conveyor-token", "viewer-conveyor-token"
 MOVED_MM = 3.0  # what the rider must travel in the browser (2 s of the belt's 1.5 mm/s)
 POS_TOL_MM = 1.0
+LIVE_WINDOW_S = 4.0
+LIVE_FRAMES = 6  # distinct stream frames of one camera in LIVE_WINDOW_S
+# Every stream image of the front camera as it lands in the page, with the page's clock (s).
+RECORD_FRAMES = """() => {
+  window.__mmFrames = [];
+  const seen = new Set();
+  new MutationObserver(() => {
+    for (const img of document.querySelectorAll('img[data-mm-camera=front][data-src=live]')) {
+      if (!seen.has(img.dataset.key)) { seen.add(img.dataset.key); window.__mmFrames.push(performance.now() / 1000); }
+    }
+  }).observe(document.body, {subtree: true, childList: true, attributes: true});
+}"""
 
 THREE_HOOK = """
 window.__mmScenes = [];
@@ -183,6 +201,7 @@ def test_conveyor_belt_and_a_moving_rider_are_in_the_3d_view(page: Any, live: Li
         return tuple(at) if near < POS_TOL_MM else None
 
     start = np.asarray(wait_until(f"{rider}'s mesh in the page at a streamed pose", rider_posed, timeout=30))
+    page.evaluate(RECORD_FRAMES)
 
     # The belt lies where the task's belt is, the rails along its two sides (read once the rider's
     # pose is in: a mesh is drawn before the pose props that place it reach it).
@@ -201,6 +220,16 @@ def test_conveyor_belt_and_a_moving_rider_are_in_the_3d_view(page: Any, live: Li
 
     end = np.asarray(wait_until(f"{rider} to move {MOVED_MM} mm along the belt in the page", moved, timeout=45))
     shot(page, "conveyor-rider-moved")
+
+    def window_full() -> int | None:
+        """Distinct front frames within LIVE_WINDOW_S of the first; None until the window is over."""
+        times = page.evaluate("window.__mmFrames")
+        if not times or page.evaluate("performance.now() / 1000") - times[0] < LIVE_WINDOW_S:
+            return None
+        return sum(1 for t in times if t - times[0] <= LIVE_WINDOW_S) or None
+
+    got = wait_until(f"{LIVE_WINDOW_S} s of the front camera's live stream", window_full, timeout=LIVE_WINDOW_S + 30)
+    assert got >= LIVE_FRAMES, f"{got} distinct live front frames in {LIVE_WINDOW_S} s: a slide show"
     step = end - start
     across = step - float(step @ along) * along
     assert np.linalg.norm(across) < 0.5, f"{rider} moved {step.round(2)} mm, not along the belt {along.round(3)}"
