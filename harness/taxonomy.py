@@ -11,7 +11,7 @@ harness got past it), and assigns the episode:
   else the fallback for the episode_end failure reason (`FALLBACK`);
 - verifier_disagrees: the final task-level claim (the last task verdict; without one, the
   Executor's done, i.e. episode_end.agent_done) differs from the predicate;
-- assisted: operator help seen in the log ("prompt_change", "stop", "estop").
+- assisted: operator help seen in the log ("prompt_change", "stop", "estop", "takeover").
 
 The rules, their precedence and the measured noise-to-category table are in docs/taxonomy.md.
 """
@@ -29,6 +29,7 @@ from harness.events import (
     OperatorCommandPayload,
     PlanPayload,
     PromptChangePayload,
+    TakeoverPayload,
     VerdictPayload,
 )
 from harness.taxonomy_rules import (
@@ -47,7 +48,7 @@ from harness.taxonomy_rules import (
 )
 
 Outcome = Literal["success", "recovered", "failed"]
-Assist = Literal["prompt_change", "stop", "estop"]
+Assist = Literal["prompt_change", "stop", "estop", "takeover"]
 INSTRUCTION_EFFECT = "ReplaceInstruction"  # an intervention whose prompt change is the task's, not an operator's
 
 
@@ -167,7 +168,8 @@ def final_claim(log: Log) -> bool | None:
 def assists(log: Log) -> tuple[str, ...]:
     """Operator help, in the order first seen: operator_command "stop" / "estop"; a prompt_change
     (or operator_command "prompt") unless a task intervention replacing the instruction came
-    before it (each such intervention accounts for the next prompt command and prompt_change)."""
+    before it (each such intervention accounts for the next prompt command and prompt_change);
+    "takeover" once the harness paused for an operator's takeover (a takeover event "start")."""
     seen: list[str] = []
     owed_command = owed_change = 0
     for e in log.events:
@@ -183,6 +185,8 @@ def assists(log: Log) -> tuple[str, ...]:
                     owed_command -= 1
                 else:
                     kind = "prompt_change"
+        elif isinstance(p, TakeoverPayload):
+            kind = "takeover" if p.phase == "start" else None
         elif isinstance(p, PromptChangePayload):
             if owed_change:
                 owed_change -= 1

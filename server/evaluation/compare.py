@@ -4,7 +4,9 @@ For every group (configuration x condition at task, suite, condition and overall
 in either run: both success rates, the difference b - a with Newcombe's 95 % interval, wall time
 and time score. A group that one run lacks is shown as missing, never as 0 %. The specifications'
 differences (backend, seeds, conditions, configurations, clock, budgets...) come first, so a
-user sees when two runs are not comparable.
+user sees when two runs are not comparable; then a warning for every hash (prompts, assets, task
+definitions and BDDL, perturbation data, initial states) and software version in which the runs'
+episode manifests differ (`server.evaluation.integrity.manifest_differences`).
 """
 
 from __future__ import annotations
@@ -13,6 +15,7 @@ from collections.abc import Mapping
 from typing import Any
 
 from harness.metrics import difference_interval
+from server.evaluation.integrity import any_difference, manifest_differences
 from server.evaluation.summary import LEVELS
 
 KEY_FIELDS = ("level", "config", "condition", "suite", "task")
@@ -74,11 +77,40 @@ def compare(summary_a: Mapping[str, Any], summary_b: Mapping[str, Any], label_a:
         rows.append(row)
     differences = spec_differences(summary_a, summary_b)
     comparable = not any(d["field"] in (*PROTOCOL_FIELDS, "complete") for d in differences)
+    integrity = manifest_differences(summary_a, summary_b)
+    warnings = integrity_warnings(integrity, label_a, label_b)
     return {"a": {"label": label_a, "backend_label": summary_a.get("backend_label"),
                   "episodes": summary_a.get("episodes")},
             "b": {"label": label_b, "backend_label": summary_b.get("backend_label"),
                   "episodes": summary_b.get("episodes")},
-            "spec_differences": differences, "comparable": comparable, "rows": rows}
+            "spec_differences": differences, "comparable": comparable, "manifest_differences": integrity,
+            "warnings": warnings, "rows": rows}
+
+
+def _short(values: Any) -> str:
+    if not values:
+        return "none"
+    return ", ".join(str(v)[:12] for v in values)
+
+
+def _hash_name(field: str) -> str:
+    group, _, name = field.partition(":")
+    return {"hash": f"the {name} hash", "prompt": f"the prompt file {name}'s hash"}.get(group, field)
+
+
+def integrity_warnings(diff: Mapping[str, Any], label_a: str = "A", label_b: str = "B") -> list[str]:
+    """One line per hash, version or initial state in which the runs differ, and per run with
+    episodes that recorded no manifest."""
+    lines = [f"{_hash_name(d['field'])} differs: {label_a} {_short(d['a'])} vs {label_b} {_short(d['b'])}"
+             for d in diff["hashes"]]
+    lines += [f"{d['field']} differs: {label_a} {', '.join(map(str, d['a'] or ['none']))} vs {label_b} "
+              f"{', '.join(map(str, d['b'] or ['none']))}" for d in diff["software"]]
+    if diff["initial_state"]:
+        first = diff["initial_state"][0]["field"]
+        lines.append(f"initial state differs for {len(diff['initial_state'])} task-condition-seed triple(s), "
+                     f"e.g. {first}")
+    notes = [n.replace("run A", f"run {label_a}", 1).replace("run B", f"run {label_b}", 1) for n in diff["notes"]]
+    return lines + notes if any_difference(diff) or notes else []
 
 
 def _pct(side: Mapping[str, Any] | None) -> str:
@@ -119,6 +151,13 @@ def compare_markdown(summary_a: Mapping[str, Any], summary_b: Mapping[str, Any],
         lines += [f"| {d['field']} | `{d['a']}` | `{d['b']}` |" for d in c["spec_differences"]]
     else:
         lines += ["The specifications agree (backend included)."]
+    lines.append("")
+    if c["warnings"]:
+        lines += ["**Warning: the runs' episode manifests differ; the same specification may not have run the same "
+                  "code, prompts, assets or tasks.**", ""]
+        lines += [f"- {w}" for w in c["warnings"]]
+    else:
+        lines += ["The episode manifests agree (every hash, the software versions and the shared initial states)."]
     lines.append("")
     header = (f"| group | success {a} | success {b} | difference {b} − {a} [95 % CI] | wall {a} (s) | wall {b} (s) "
               f"| time score {a} | time score {b} |")

@@ -1,6 +1,12 @@
 """One evaluated episode as a flat record: its outcome, cost per role and diagnosis, from the
 episode's summary and event log. The CLI (from a finished worker) and the service (from the
-store) build records with the same function, so their summaries agree."""
+store) build records with the same function, so their summaries agree.
+
+A record is left out of the success figures (`left_out`) when its perturbation evidence is
+missing (`evidence_missing`, see `server.evaluation.integrity`: never counted) or when an operator
+assisted it (a prompt change, stop, takeover or marked outcome: counted only when the
+specification includes assisted episodes). An episode that crashed or never started is never left
+out for its evidence: it is a failure in the denominator."""
 
 from __future__ import annotations
 
@@ -9,13 +15,15 @@ from typing import Any
 
 from harness.event_payloads import PromptChangePayload, VLMCallPayload
 from harness.events import Event
+from server.evaluation.integrity import evidence_missing, manifest_fields
 from server.evaluation.spec import EpisodeJob
 
 KEPT_OUT_KINDS = frozenset({"scene_poses", "frame", "scene_description"})
 """Event kinds an evaluation does not keep on disk (the 3D mirror's stream); the rest is enough
 to recompute every figure and the taxonomy."""
 CSV_FIELDS = ("key", "config", "condition", "suite", "task", "seed", "success", "counted", "status", "failure",
-              "taxonomy", "outcome", "verifier_disagrees", "assisted", "reached", "wall_time_s", "sim_time_s",
+              "taxonomy", "outcome", "verifier_disagrees", "assisted", "evidence_missing", "reached", "wall_time_s",
+              "sim_time_s",
               "cycles", "vlm_calls", "replans", "prompt_tokens", "completion_tokens", "episode_id", "instruction",
               "failure_detail")
 
@@ -58,6 +66,7 @@ def make_record(job: EpisodeJob, summary: Mapping[str, Any], events: Sequence[Ev
     diagnosis = diagnose(events, summary.get("success"))
     assisted = list(diagnosis.assisted) + (["outcome_marked"] if operator_outcome else [])
     costs = role_costs(events)
+    crashed = summary.get("failure") == "worker_error"
     changed = [e.payload.new for e in events if isinstance(e.payload, PromptChangePayload)]
     return {
         "key": job.key, "config": job.config, "condition": job.condition, "suite": job.suite, "task": job.task,
@@ -75,7 +84,9 @@ def make_record(job: EpisodeJob, summary: Mapping[str, Any], events: Sequence[Ev
                   for m in diagnosis.marks],
         "verifier_disagrees": diagnosis.verifier_disagrees, "assisted": assisted, "prompt_changes": changed,
         "reached": reached(summary), "perturbation": summary.get("perturbation"),
-        "crashed": summary.get("failure") == "worker_error",
+        "crashed": crashed,
+        "evidence_missing": None if crashed else evidence_missing(job, events),
+        "manifest": manifest_fields(events),
     }
 
 
@@ -85,9 +96,20 @@ def crash_record(job: EpisodeJob, detail: str) -> dict[str, Any]:
                              "failure_detail": detail}, [])
 
 
+def left_out(record: Mapping[str, Any], include_assisted: bool) -> str | None:
+    """Why a record is left out of the success figures: "evidence" (its perturbation evidence is
+    missing, whatever the specification says), "assisted" (unless assisted ones are included), or
+    None: it counts."""
+    if record.get("evidence_missing"):
+        return "evidence"
+    if record.get("assisted") and not include_assisted:
+        return "assisted"
+    return None
+
+
 def counted(record: Mapping[str, Any], include_assisted: bool) -> bool:
-    """Whether a record counts in the success figures (assisted ones only when asked)."""
-    return include_assisted or not record.get("assisted")
+    """Whether a record counts in the success figures (`left_out`)."""
+    return left_out(record, include_assisted) is None
 
 
 def csv_row(record: Mapping[str, Any]) -> dict[str, Any]:

@@ -3,7 +3,9 @@
 One row per configuration: base success per suite and pooled, success under each perturbed
 condition and pooled, and wall time and time score on the base and the perturbed episodes;
 then success with Wilson intervals per suite and condition, per task, the failure taxonomy,
-the perturbed-vs-control differences and the model cost per role.
+the perturbed-vs-control differences, the model cost per role, and the run's integrity: the
+software and hashes its episodes recorded and the episodes not counted because their
+perturbation evidence is missing.
 """
 
 from __future__ import annotations
@@ -76,13 +78,13 @@ def main_table(summary: Mapping[str, Any]) -> list[str]:
 def detail_tables(summary: Mapping[str, Any]) -> list[str]:
     out = ["", "## Success per suite and condition (Wilson 95% interval)", "",
            "| Configuration | Condition | Suite | Success % [95% CI] (n) | Mean / median wall (s) | Time score |"
-           " Reached | Crashed | Assisted left out |", "|---|---|---|---|---|---|---|---|---|"]
+           " Reached | Crashed | Assisted left out | No evidence |", "|---|---|---|---|---|---|---|---|---|---|"]
     for g in _groups(summary, "suite") + _groups(summary, "condition") + _groups(summary, "overall"):
         reached = f"{g['reached']['reached']}/{g['reached']['of']}" if g.get("reached") else "–"
         out.append(f"| {g['config']} | {condition_name(g['condition']) if 'condition' in g else 'all'} | "
                    f"{SUITE_NAMES.get(g.get('suite', ''), g.get('suite', 'all'))} | {interval(g)} | "
                    f"{g['mean_wall_s']:.1f} / {g['median_wall_s']:.1f} | {g['time_score']:.2f} | {reached} | "
-                   f"{g['crashed']} | {g['assisted_left_out']} |")
+                   f"{g['crashed']} | {g['assisted_left_out']} | {g.get('evidence_missing', 0)} |")
     out += ["", "## Per task", "", "| Configuration | Condition | Task | Success % [95% CI] (n) | Mean wall (s) | "
             "Failures (last unrecovered) |", "|---|---|---|---|---|---|"]
     for g in _groups(summary, "task"):
@@ -134,6 +136,33 @@ def cost_table(summary: Mapping[str, Any]) -> list[str]:
     return out
 
 
+def _values(values: Sequence[str], digest: bool) -> str:
+    shown = [f"`{v[:12]}`" if digest else f"`{v}`" for v in values]
+    return ", ".join(shown) + (" (**mixed**)" if len(values) > 1 else "") if shown else "–"
+
+
+def integrity_section(summary: Mapping[str, Any]) -> list[str]:
+    """The software and hashes the run's episodes recorded, and the episodes left out for missing
+    perturbation evidence (docs/evaluation.md, "Integrity manifest")."""
+    m = summary.get("manifest") or {}
+    out = ["", "## Integrity (each episode's manifest; docs/evaluation.md)", ""]
+    if m.get("without_manifest"):
+        out += [f"{m['without_manifest']} of {m.get('episodes')} episodes recorded no manifest.", ""]
+    out += ["| Recorded | Value(s) |", "|---|---|"]
+    out += [f"| {k} | {_values(v, False)} |" for k, v in (m.get("software") or {}).items()]
+    hashes = {k: v for k, v in (m.get("hashes") or {}).items() if k.startswith("hash:")}
+    out += [f"| {k.removeprefix('hash:')} hash | {_values(v, True)} |" for k, v in hashes.items()]
+    mixed = [k for k, v in (m.get("initial_state") or {}).items() if len(v) > 1]
+    out.append(f"| initial states | {len(m.get('initial_state') or {})} task-condition-seed triples"
+               + (f", **{len(mixed)} with more than one state**" if mixed else "") + " |")
+    missing = summary.get("evidence_missing") or []
+    if missing:
+        out += ["", f"**{len(missing)} perturbed episode(s) not counted: the evidence that the perturbation "
+                "reached the model is missing.**", "", "| Episode | Why |", "|---|---|"]
+        out += [f"| {e['key']} | {e['reason']} |" for e in missing]
+    return out
+
+
 def markdown(summary: Mapping[str, Any]) -> str:
     spec = summary["spec"]
     who = summary["backend_label"]
@@ -143,10 +172,13 @@ def markdown(summary: Mapping[str, Any]) -> str:
              f"Seeds {spec['seeds'][0]}–{spec['seeds'][-1]} ({len(spec['seeds'])}), clock "
              f"{spec['clock'] or 'each task’s own'}; {summary['episodes']} of {summary['expected_episodes']} episodes"
              + ("" if summary["complete"] else " (**incomplete**: resume it)") + ".",
-             "Assisted episodes (operator prompt change, stop, outcome marked) are "
-             + ("counted." if summary["include_assisted"] else "left out of success."), "",
+             "Assisted episodes (operator prompt change, stop, takeover, outcome marked) are "
+             + ("counted." if summary["include_assisted"] else "left out of success.")
+             + (f" {len(summary['evidence_missing'])} perturbed episode(s) are not counted: their perturbation "
+                "evidence is missing (see Integrity)." if summary.get("evidence_missing") else ""), "",
              "## Main results (success %, paper layout)", "", *main_table(summary),
-             *detail_tables(summary), *taxonomy_table(summary), *control_table(summary), *cost_table(summary)]
+             *detail_tables(summary), *taxonomy_table(summary), *control_table(summary), *cost_table(summary),
+             *integrity_section(summary)]
     if summary["skipped"]:
         lines += ["", "## Skipped (condition does not apply)", ""]
         lines += [f"- {s['condition']} × {s['task']}: {s['reason']}" for s in summary["skipped"]]

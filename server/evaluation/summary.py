@@ -3,7 +3,10 @@
 `summarize(spec, records, skipped)` is the one function behind `summary.json`, the REST
 evaluation's stored summary and every table and plot. Success counts only the records that are
 `counted` (operator-assisted episodes are flagged and left out unless the specification
-includes them); crashed episodes are failures in the denominator.
+includes them; a perturbed episode whose evidence that the perturbation reached the model is
+missing is never counted, and the summary lists it in `evidence_missing`); crashed episodes are
+failures in the denominator. `manifest` is the run's software and hashes over its episodes
+(`server.evaluation.integrity.run_manifest`), which `compare` checks between runs.
 """
 
 from __future__ import annotations
@@ -14,7 +17,8 @@ from collections.abc import Iterable, Mapping, Sequence
 from typing import Any
 
 from harness.metrics import difference_interval, time_score, wilson_interval
-from server.evaluation.records import counted
+from server.evaluation.integrity import run_manifest
+from server.evaluation.records import counted, left_out
 from server.evaluation.spec import EvalSpec
 
 SUMMARY_VERSION = 1
@@ -59,7 +63,8 @@ def stats(records: Sequence[Mapping[str, Any]], include_assisted: bool) -> dict[
         "crashed": sum(1 for r in rows if r.get("crashed")),
         "reached": _reached(rows),
         "assisted": sum(1 for r in records if r.get("assisted")),
-        "assisted_left_out": sum(1 for r in records if not counted(r, include_assisted)),
+        "assisted_left_out": sum(1 for r in records if left_out(r, include_assisted) == "assisted"),
+        "evidence_missing": sum(1 for r in records if left_out(r, include_assisted) == "evidence"),
     }
 
 
@@ -127,6 +132,9 @@ def summarize(spec: EvalSpec, records: Sequence[Mapping[str, Any]], skipped: Seq
         "complete": expected is None or len(records) >= expected,
         "skipped": list(skipped),
         "include_assisted": include,
+        "evidence_missing": [{"key": r["key"], "task": r["task"], "condition": r["condition"], "seed": r["seed"],
+                              "reason": r["evidence_missing"]} for r in records if r.get("evidence_missing")],
+        "manifest": run_manifest(records),
         "groups": groups,
         "control": control_differences(records, include) if spec.control else [],
     }

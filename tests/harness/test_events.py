@@ -73,11 +73,15 @@ def test_nothing_is_recorded_or_sent_after_close() -> None:
     assert "scene_description" in EVENT_KINDS and "scene_poses" in EVENT_KINDS
 
 
+AFTER_V1 = {"manifest", "takeover"}
+"""Kinds added since the version-1 fixture was recorded (additive: no payload of an older kind changed)."""
+
+
 def test_every_kind_has_exactly_one_payload_model() -> None:
     assert sorted(PAYLOAD_MODELS) == sorted(EVENT_KINDS) and len(PAYLOAD_MODELS) == len(EVENT_KINDS)
     kinds = {r["kind"] for r in v1_records()}
-    assert kinds == set(EVENT_KINDS), "the fixture covers every kind"
-    for kind in EVENT_KINDS:
+    assert kinds == set(EVENT_KINDS) - AFTER_V1, "the fixture covers every kind of version 1"
+    for kind in set(EVENT_KINDS) - AFTER_V1:
         record = next(r for r in v1_records() if r["kind"] == kind)
         assert type(parse_event(record).payload) is PAYLOAD_MODELS[kind]
 

@@ -16,8 +16,8 @@ def test_episode_streams_scene_description_and_poses() -> None:
         items = set(env.robot.scene.items)
     assert summary["success"]
     kinds = [e.kind for e in events]
-    assert kinds[0] == "episode_start" and kinds[1] == "scene_description" and kinds.count("scene_description") == 1
-    desc = events[1].payload
+    assert kinds[:3] == ["episode_start", "manifest", "scene_description"] and kinds.count("scene_description") == 1
+    desc = events[2].payload
     assert isinstance(desc, SceneDescriptionPayload)
     names = {b.name for b in desc.bodies}
     assert items <= names and {"link1", "link6", "finger_left", "world"} <= names
