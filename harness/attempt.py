@@ -20,11 +20,12 @@ from harness.events import (
     TargetEstimatePayload,
 )
 from harness.monitor import AttemptMonitor
-from harness.operator import OperatorChannel
+from harness.operator import TAKEOVER_REASON, OperatorChannel
 from harness.robot import ActionOutcome, CancelToken
 from harness.roles.executor import CycleRecord, executor_request
 from harness.roles.locator import Detections, locator_request
 from harness.roles.planner import Subgoal
+from harness.snapshot import AttemptState
 from harness.state import Observation
 from harness.status import EndStatus, FailureReason
 from harness.targeting import TargetTracker, split_detections
@@ -47,22 +48,40 @@ class Attempt:
     """Runs the sequential backbone of one attempt. The episode supplies the plumbing."""
 
     def __init__(self, *, episode: EpisodeLike, subgoal: Subgoal, index: int, attempt: int,
-                 monitor: AttemptMonitor | None) -> None:
+                 monitor: AttemptMonitor | None, resumed: AttemptState | None = None,
+                 before: Observation | None = None) -> None:
+        """`resumed` (with its `before` observation): continue this attempt from a cycle snapshot
+        (a fork) with its history, target estimate, refusals and Monitor alerts."""
         self.ep, self.subgoal, self.index, self.attempt, self.monitor = episode, subgoal, index, attempt, monitor
-        self.history: list[CycleRecord] = []
-        self.target = TargetTracker(subgoal.target, relocate_every=episode.config.relocate_every_cycles)
+        self.history: list[CycleRecord] = list(resumed.history) if resumed else []
+        self.target = TargetTracker.from_state(resumed.tracker) if resumed else \
+            TargetTracker(subgoal.target, relocate_every=episode.config.relocate_every_cycles)
+        self.refusals = resumed.refusals if resumed else 0
+        self.first_cycle = resumed.first_cycle if resumed else 0  # set as the first cycle begins
+        self.before = before
+        if resumed is not None and resumed.monitor is not None and monitor is not None:
+            monitor.restore(resumed.monitor)
+
+    def state(self) -> AttemptState:
+        """What a cycle snapshot keeps of this attempt (`harness.snapshot`)."""
+        assert self.before is not None
+        return AttemptState(index=self.index, attempt=self.attempt, first_cycle=self.first_cycle,
+                            history=list(self.history), refusals=self.refusals, tracker=self.target.state(),
+                            monitor=self.monitor.state() if self.monitor else None, before=self.before.state)
 
     def run(self) -> AttemptEnd:
         ep, budgets = self.ep, self.ep.config.budgets
-        before = ep.observe()
+        before = self.before = self.before or ep.observe()
         if self.monitor:
             self.monitor.start()
         try:
-            refusals = 0
-            for _ in range(budgets.cycles_per_attempt):
+            for _ in range(budgets.cycles_per_attempt - len(self.history)):
                 ep.check_budgets()
+                ep.hold_for_operator()
                 if ep.operator.has_prompt():
                     return self._end("prompt_change", "", before)
+                self.first_cycle = self.first_cycle or ep.cycles + 1
+                ep.checkpoint(self)  # a cycle snapshot (a fork starts here)
                 if self.monitor and self.monitor.sync:
                     self.monitor.scene_check()  # the synchronous schedule: the periodic check blocks the loop
                 ep.cycles += 1
@@ -78,17 +97,19 @@ class Attempt:
                 record, refused, cancel_reason = self._execute(proposal)
                 self.history.append(record)
                 ep.progress(record.line())
+                if cancel_reason == TAKEOVER_REASON:
+                    continue  # the operator has the arm: the next cycle holds, then observes afresh
                 if cancel_reason:
                     reason = "monitor_stop" if cancel_reason.startswith("monitor STOP") else "prompt_change"
                     if ep.operator.stop_requested is None:
                         return self._end(reason, proposal.assessment, before)
                     ep.check_operator()
                 if refused:
-                    refusals += 1
-                    if refusals > budgets.executor_corrections:
+                    self.refusals += 1
+                    if self.refusals > budgets.executor_corrections:
                         return self._end("corrections", proposal.assessment, before)
                     continue
-                refusals = 0
+                self.refusals = 0
                 if proposal.done:
                     return self._end("done", proposal.assessment, before)
             return self._end("cycle_budget", "", before)
@@ -122,6 +143,10 @@ class Attempt:
         ep = self.ep
         if proposal.command is None:
             return CycleRecord(ep.cycles, proposal.assessment, "nothing", "no motion"), False, ""
+        if ep.operator.paused:  # proposed before the takeover, from a state the operator will change
+            ep.hold_for_operator()
+            return (CycleRecord(ep.cycles, proposal.assessment, "nothing", "dropped without running: the operator took over "
+                                "the arm before it ran"), False, TAKEOVER_REASON)
         cancel = CancelToken()
         ep.operator.set_active(cancel)
         if self.monitor:
@@ -176,4 +201,6 @@ class EpisodeLike(Protocol):
     def memory_note(self) -> str: ...
     def check_budgets(self) -> None: ...
     def check_operator(self) -> None: ...
+    def hold_for_operator(self) -> bool: ...
     def fail(self, status: EndStatus, failure: FailureReason, detail: str) -> NoReturn: ...
+    def checkpoint(self, attempt: Attempt) -> None: ...

@@ -19,12 +19,14 @@ from harness.caller import CallAbandoned, RoleCaller
 from harness.config import EpisodeConfig
 from harness.controller import Controller
 from harness.errors import VLMError
+from harness.event_payloads import ForkedFrom
 from harness.events import (
     EpisodeEndPayload,
     EpisodeStartPayload,
     EventLog,
     EventSink,
     FramePayload,
+    ManifestPayload,
     OperatorCommandPayload,
     PlannedSubgoal,
     PlanPayload,
@@ -34,6 +36,7 @@ from harness.events import (
     VerdictPayload,
     VerdictSource,
 )
+from harness.manifest import Manifest
 from harness.memory_writer import MemoryWriter
 from harness.monitor import AttemptMonitor
 from harness.operator import OperatorChannel
@@ -43,8 +46,10 @@ from harness.roles.planner import Subgoal, planner_request
 from harness.roles.replanner import replanner_request
 from harness.roles.verifier import verifier_request
 from harness.scene_source import SceneSource
+from harness.snapshot import CheckpointSink, HarnessSnapshot, ResumePoint
 from harness.state import Observation
 from harness.status import EndStatus, FailureReason
+from harness.takeover import hold
 from harness.verification import measured_verdict
 from harness.vlm.protocol import VLM, T, VLMRequest
 
@@ -78,7 +83,10 @@ class Episode:
                  operator: OperatorChannel | None = None, controller: Controller | None = None,
                  frame_sink: FrameSink | None = None, progress: ProgressFn | None = None,
                  per_role: dict[str, VLM] | None = None, sim_clock: Callable[[], float] | None = None,
-                 monitor_period_s: float = 1.0) -> None:
+                 monitor_period_s: float = 1.0, manifest: Manifest | None = None,
+                 checkpoint: CheckpointSink | None = None, resume: ResumePoint | None = None) -> None:
+        """`checkpoint`: called with a `HarnessSnapshot` at the top of every executor cycle;
+        `resume`: start as a fork, from a snapshot of another episode (`harness.snapshot`)."""
         if not instruction.strip():
             raise ValueError("instruction must not be empty")
         self.robot = robot
@@ -111,13 +119,20 @@ class Episode:
         self._first_obs: Observation | None = None
         self._sync = self.config.schedule == "sync"
         self.memory = MemoryWriter(self.caller, self.log, self.instruction, sync=self._sync)
+        self.manifest = manifest
+        self._checkpoint, self._resume = checkpoint, resume
         self._t0 = 0.0
 
     # ---- public -----------------------------------------------------------------------
     def run(self) -> EpisodeResult:
-        self._t0 = time.monotonic()
+        resume = self._resume  # a fork inherits the wall time its origin had used
+        self._t0 = time.monotonic() - (resume.snapshot.elapsed_wall_s if resume else 0.0)
+        origin = None if resume is None else ForkedFrom(episode_id=resume.origin.episode_id, cycle=resume.origin.cycle)
         self.log.emit(EpisodeStartPayload(instruction=self.instruction, backend=self.backend.name,
-                                          oracle=self.backend.is_oracle, config=self.config, robot=self.robot.name))
+                                          oracle=self.backend.is_oracle, config=self.config, robot=self.robot.name,
+                                          forked_from=origin))
+        if self.manifest is not None:
+            self.log.emit(ManifestPayload.of(self.manifest))
         self._describe_scene()
         status: EndStatus = "finished"
         failure: FailureReason | None = None
@@ -151,11 +166,14 @@ class Episode:
 
     # ---- plan level -------------------------------------------------------------------
     def _run_plan(self) -> None:
-        self._first_obs = self.observe()
-        self.plan = self._make_plan(self._first_obs)
+        if self._resume is not None:
+            self._restore(self._resume)
+        else:
+            self._first_obs = self.observe()
+            self.plan = self._make_plan(self._first_obs)
         while True:
             try:
-                if self.operator.has_prompt():
+                if self.operator.has_prompt() and self._resume is None:  # a fork's own prompt ends its attempt first
                     self._apply_prompt_change()
                 if self.done_count < len(self.plan):
                     self._run_subgoal(self.plan[self.done_count], self.done_count)
@@ -223,14 +241,18 @@ class Episode:
 
     def _run_subgoal(self, subgoal: Subgoal, index: int) -> None:
         budgets = self.config.budgets
-        for attempt in range(1, budgets.attempts_per_subgoal + 1):
+        resume, self._resume = self._resume, None  # a fork re-enters its attempt once
+        resumed = resume.snapshot.attempt if resume is not None else None
+        for attempt in range(resumed.attempt if resumed else 1, budgets.attempts_per_subgoal + 1):
             self.log.emit(SubgoalStartPayload(index=index, attempt=attempt, description=subgoal.description,
                                               success_criterion=subgoal.success_criterion))
             monitor = None
             if not self.config.ablated("no-monitor"):
                 monitor = AttemptMonitor(self.caller, self.log, self.observe_for_monitor, self.instruction, subgoal,
                                          f"{index}.{attempt}.{self.replans}", self.monitor_period_s, sync=self._sync)
-            end = Attempt(episode=self, subgoal=subgoal, index=index, attempt=attempt, monitor=monitor).run()
+            end = Attempt(episode=self, subgoal=subgoal, index=index, attempt=attempt, monitor=monitor, resumed=resumed,
+                          before=resume.before if resume is not None and resumed is not None else None).run()
+            resumed = None
             self.evidence.extend(end.alerts)
             if end.reason == "prompt_change":
                 self.log.emit(SubgoalEndPayload(index=index, attempt=attempt, success=False,
@@ -269,6 +291,35 @@ class Episode:
         new = self.motion_log[self._motion_cursor:] + self.evidence[self._memory_cursor:]
         self._motion_cursor, self._memory_cursor = len(self.motion_log), len(self.evidence)
         self.memory.request(new, [s.description for s in self.plan], self.instruction)
+
+    def checkpoint(self, attempt: Attempt) -> None:
+        """The top of an executor cycle: hand the loop's state to the checkpoint sink, if any."""
+        if self._checkpoint is None:
+            return
+        assert self._first_obs is not None
+        self._checkpoint(HarnessSnapshot(
+            cycle=self.cycles + 1, seq=len(self.log.events), instruction=self.instruction, plan=list(self.plan),
+            done_count=self.done_count, replans=self.replans, vlm_calls=self.caller.calls,
+            elapsed_wall_s=round(time.monotonic() - self._t0, 3), evidence=list(self.evidence),
+            motion_log=list(self.motion_log), memory_cursor=self._memory_cursor, motion_cursor=self._motion_cursor,
+            memory=self.memory.state(), first_state=self._first_obs.state, attempt=attempt.state()))
+
+    def _restore(self, point: ResumePoint) -> None:
+        """A fork: the loop's state from `point`, announced by a plan event saying where it came from."""
+        s = point.snapshot
+        self.instruction, self.plan, self.done_count, self.replans = s.instruction, list(s.plan), s.done_count, s.replans
+        self.cycles, self.caller.calls = s.cycle - 1, s.vlm_calls
+        self.evidence, self.motion_log = list(s.evidence), list(s.motion_log)
+        self._memory_cursor, self._motion_cursor = s.memory_cursor, s.motion_cursor
+        self.memory.restore(s.memory)
+        self._first_obs = point.first_obs
+        self.log.emit(PlanPayload(subgoals=_planned(self.plan), replan=False, instruction=self.instruction,
+                                  kept=self.done_count, reason=f"forked from episode {point.origin.episode_id} "
+                                  f"at cycle {point.origin.cycle}"))
+        self.progress(f"fork of {point.origin.episode_id} at cycle {point.origin.cycle}: subgoal "
+                      f"{s.attempt.index + 1}/{len(self.plan)} attempt {s.attempt.attempt}")
+        if point.instruction:
+            self.operator.change_prompt(point.instruction)
 
     def _on_operator_command(self, kind: str, text: str) -> None:
         self.log.emit(OperatorCommandPayload(command=kind, text=text))
@@ -330,6 +381,10 @@ class Episode:
         reason = self.operator.stop_requested
         if reason is not None:
             raise EpisodeEnd("stopped", "operator_stop", reason)
+
+    def hold_for_operator(self) -> bool:
+        """A defined point: hold while the operator has the arm (`harness.takeover`); whether one did."""
+        return hold(self)
 
     def check_budgets(self) -> None:
         self.check_operator()

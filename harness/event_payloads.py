@@ -15,6 +15,7 @@ from pydantic import BaseModel, ConfigDict, Field
 from harness.actions import Proposal
 from harness.alerts import AlertCategory, AlertLevel
 from harness.config import EpisodeConfig
+from harness.manifest import Manifest
 from harness.result import EpisodeResult
 from harness.robot import ActionOutcome, OutcomeStatus
 from harness.state import Vec3
@@ -80,6 +81,13 @@ class Ray(_Strict):
     direction: Vec3
 
 
+class ForkedFrom(_Strict):
+    """A fork's origin: the stored episode and the executor cycle whose snapshot it starts from."""
+
+    episode_id: str
+    cycle: int
+
+
 # ---- the payloads, one per kind ------------------------------------------------------------
 class EpisodeStartPayload(_Strict):
     kind: Literal["episode_start"] = "episode_start"
@@ -88,6 +96,7 @@ class EpisodeStartPayload(_Strict):
     oracle: bool
     config: EpisodeConfig
     robot: str
+    forked_from: ForkedFrom | None = None
 
 
 class PlanPayload(_Strict):
@@ -216,7 +225,7 @@ class PromptChangePayload(_Strict):
 
 class OperatorCommandPayload(_Strict):
     kind: Literal["operator_command"] = "operator_command"
-    command: str  # "stop" | "estop" | "prompt"
+    command: str  # "stop" | "estop" | "prompt" | "takeover" | "handback"
     text: str = ""
 
 
@@ -281,6 +290,38 @@ class InterventionPayload(_Strict):
     effect: str
 
 
+class ManifestPayload(Manifest):
+    """The episode's integrity manifest (`harness.manifest`), once, right after `episode_start`."""
+
+    model_config = ConfigDict(frozen=True, extra="forbid")
+
+    kind: Literal["manifest"] = "manifest"
+
+    @classmethod
+    def of(cls, manifest: Manifest) -> ManifestPayload:
+        return cls.model_validate(manifest.model_dump())
+
+
+TakeoverPhase = Literal["start", "jog", "end"]
+
+
+class TakeoverPayload(_Strict):
+    """An operator's takeover. "start": the harness paused at a defined point and the operator has
+    the arm; "jog": one jog the operator asked for, `accepted` by the controller's safety envelope
+    or refused with its `message` (an accepted one is then an action_start/action_end pair with
+    cycle 0: harness cycles count from 1); "end": control handed back, with the number of `jogs`
+    run, the tool's net `moved_mm` and the takeover's `duration_s`."""
+
+    kind: Literal["takeover"] = "takeover"
+    phase: TakeoverPhase
+    action: str = ""
+    accepted: bool | None = None
+    message: str = ""
+    jogs: int = 0
+    moved_mm: Vec3 | None = None
+    duration_s: float | None = None
+
+
 class EpisodeEndPayload(EpisodeResult):
     """The episode's result (the fields of `EpisodeResult`)."""
 
@@ -299,6 +340,7 @@ EventPayload = Annotated[
         ProposalRejectedPayload, ActionStartPayload, ActionEndPayload, AlertPayload, VerdictPayload,
         MemoryNotePayload, FramePayload, PromptChangePayload, OperatorCommandPayload, VLMCallPayload,
         SceneDescriptionPayload, ScenePosesPayload, TargetEstimatePayload, InterventionPayload, EpisodeEndPayload,
+        ManifestPayload, TakeoverPayload,
     ],
     Field(discriminator="kind"),
 ]

@@ -31,6 +31,7 @@ from harness.event_payloads import (
     FramePayload,
     GeomType,
     InterventionPayload,
+    ManifestPayload,
     MemoryNotePayload,
     OperatorCommandPayload,
     PixelBox,
@@ -47,6 +48,7 @@ from harness.event_payloads import (
     ScenePosesPayload,
     SubgoalEndPayload,
     SubgoalStartPayload,
+    TakeoverPayload,
     TargetEstimatePayload,
     VerdictPayload,
     VerdictSource,
@@ -76,6 +78,8 @@ EventKind = Literal[
     "target_estimate",
     "intervention",
     "episode_end",
+    "manifest",
+    "takeover",
 ]
 EVENT_KINDS: tuple[str, ...] = EventKind.__args__  # type: ignore[attr-defined]
 
@@ -212,8 +216,8 @@ __all__ = [
     "EVENT_KINDS", "EVENT_SCHEMA_VERSION", "PAYLOAD_MODELS", "ActionEndPayload", "ActionStartPayload",
     "AlertPayload", "BodyPose", "EpisodeEndPayload", "EpisodeStartPayload", "Event", "EventKind", "EventLog",
     "EventPayload", "EventSchemaError", "EventSink", "FramePayload", "GeomType", "InterventionPayload",
-    "MemoryNotePayload", "OperatorCommandPayload", "PixelBox", "PlanPayload", "PlannedSubgoal",
+    "ManifestPayload", "MemoryNotePayload", "OperatorCommandPayload", "PixelBox", "PlanPayload", "PlannedSubgoal",
     "PromptChangePayload", "ProposalPayload", "ProposalRejectedPayload", "Ray", "SceneBody", "SceneCamera",
     "SceneDescriptionPayload", "SceneGeom", "ScenePosesPayload", "SubgoalEndPayload", "SubgoalStartPayload",
-    "TargetEstimatePayload", "VLMCallPayload", "VerdictPayload", "VerdictSource", "parse_event", "payloads",
+    "TakeoverPayload", "TargetEstimatePayload", "VLMCallPayload", "VerdictPayload", "VerdictSource", "parse_event", "payloads",
 ]

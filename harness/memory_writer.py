@@ -13,6 +13,7 @@ from harness.caller import RoleCaller
 from harness.errors import HarnessError
 from harness.events import EventLog, MemoryNotePayload
 from harness.roles.memory import memory_request
+from harness.snapshot import MemoryState
 
 
 class MemoryWriter:
@@ -47,6 +48,21 @@ class MemoryWriter:
             self.requests += 1
             self._wake.notify()
         if self.sync:
+            self._write_once()
+
+    def state(self) -> MemoryState:
+        """What a cycle snapshot keeps: the accepted note, the log and the pending request."""
+        with self._lock:
+            return MemoryState(note=self._note, plan=list(self._plan), instruction=self._instruction,
+                               lines=list(self._lines), covered=self._covered, requested=self._requested)
+
+    def restore(self, state: MemoryState) -> None:
+        """Continue from a snapshot's memory (a fork); a request that was pending is made again."""
+        with self._lock:
+            self._note, self._plan, self._instruction = state.note, list(state.plan), state.instruction
+            self._lines, self._covered, self._requested = list(state.lines), state.covered, state.requested
+            self._wake.notify()
+        if self.sync and self._requested > self._covered:
             self._write_once()
 
     def close(self) -> None:

@@ -82,3 +82,17 @@ def difference_interval(s1: int, n1: int, s2: int, n2: int, z: float = Z95) -> t
     low = d - math.sqrt((p1 - l1) ** 2 + (u2 - p2) ** 2)
     high = d + math.sqrt((u1 - p1) ** 2 + (p2 - l2) ** 2)
     return (d, max(-1.0, low), min(1.0, high))
+
+
+def mcnemar_exact(b: int, c: int) -> float:
+    """McNemar's exact test of paired binary outcomes: the two-sided binomial test of the
+    discordant pairs, `b` (only the first condition succeeded) against `c` (only the second),
+    p = min(1, 2 P(X <= min(b, c))) for X ~ Binomial(b + c, 1/2); 1 without discordant pairs.
+    b = 1, c = 9 gives 2 * (1 + 10) / 1024 = 0.0215."""
+    if b < 0 or c < 0:
+        raise ValueError(f"discordant counts must be non-negative, got {b} and {c}")
+    n, k = b + c, min(b, c)
+    if n == 0:
+        return 1.0
+    tail = sum(math.comb(n, i) for i in range(k + 1)) / 2**n
+    return min(1.0, 2.0 * tail)

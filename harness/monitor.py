@@ -22,6 +22,7 @@ from harness.events import AlertPayload, EventLog
 from harness.robot import CancelToken
 from harness.roles.monitor import MOTION_SUPERVISOR, SCENE_MONITOR, MonitorSpec, monitor_request
 from harness.roles.planner import Subgoal
+from harness.snapshot import AlertState, MonitorState
 from harness.state import Observation
 
 
@@ -102,6 +103,20 @@ class AttemptMonitor:
     def evidence(self) -> list[str]:
         with self._lock:
             return [f"monitor {a.level.upper()} ({a.category}): {a.message}" for a in self.alerts if a.level != "none"]
+
+    def state(self) -> MonitorState:
+        """What a cycle snapshot keeps: the attempt's alerts so far and the motion lines seen."""
+        with self._lock:
+            return MonitorState(alerts=[AlertState(role=a.role, level=a.level, category=a.category, message=a.message,
+                                                   attempt_key=a.attempt_key) for a in self.alerts],
+                                recent=list(self._recent))
+
+    def restore(self, state: MonitorState) -> None:
+        """Continue a forked attempt's monitoring with its alerts and motion lines (before `start`)."""
+        with self._lock:
+            self.alerts = [Alert(a.role, a.level, a.category, a.message, a.attempt_key) for a in state.alerts]
+            self._recent = list(state.recent)
+            self.stop_alert = next((a for a in self.alerts if a.level == "stop"), None)
 
     # ---- the thread -------------------------------------------------------------------------
     def _loop(self) -> None:

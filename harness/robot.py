@@ -3,8 +3,9 @@
 from __future__ import annotations
 
 import threading
+from collections.abc import Mapping
 from dataclasses import dataclass
-from typing import Literal, Protocol, Union, runtime_checkable
+from typing import Any, Literal, Protocol, Union, runtime_checkable
 
 from harness.state import GRIPPER_REACHED_MM, CameraModel, GripperReading, Observation, RobotState, Vec3
 
@@ -148,6 +149,15 @@ class GripperGauge:
         """One width reading (once per control step)."""
         self._width = float(width_mm)
         self._recent = [*self._recent[1 - self.STALL_READINGS:], self._width]
+
+    def state(self) -> dict[str, float | list[float]]:
+        """The gauge's memory, for a snapshot (`restore` puts it back)."""
+        return {"commanded": self._commanded, "width": self._width, "close_from": self._close_from,
+                "recent": list(self._recent)}
+
+    def restore(self, state: Mapping[str, Any]) -> None:
+        self._commanded, self._width = float(state["commanded"]), float(state["width"])
+        self._close_from, self._recent = float(state["close_from"]), [float(v) for v in state["recent"]]
 
     def reading(self) -> GripperReading:
         recent = self._recent

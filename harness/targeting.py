@@ -15,6 +15,7 @@ from dataclasses import dataclass, field
 from harness.grounding import Box, TargetEstimate, label_matches, locate, same_words
 from harness.roles.inputs import TargetView
 from harness.roles.locator import Detections
+from harness.snapshot import TrackerState
 from harness.state import CameraModel, Observation, Vec3
 
 
@@ -73,6 +74,20 @@ class TargetTracker:
         self._asked, self._alerts_seen, self.located_cycle, self.reading = True, alerts, cycle, reading
         self.estimate = locate(self.label, reading.target_boxes, cams, obs.frames)
         return self.estimate
+
+    def state(self) -> TrackerState:
+        """What a cycle snapshot keeps of this tracker (`harness.snapshot`)."""
+        reading = self.reading
+        return TrackerState(label=self.label, relocate_every=self.relocate_every, asked=self._asked,
+                            alerts_seen=self._alerts_seen, located_cycle=self.located_cycle, estimate=self.estimate,
+                            reading_boxes=None if reading is None else dict(reading.target_boxes),
+                            reading_others=[] if reading is None else list(reading.other_labels))
+
+    @classmethod
+    def from_state(cls, s: TrackerState) -> TargetTracker:
+        reading = None if s.reading_boxes is None else LocatorReading(dict(s.reading_boxes), tuple(s.reading_others))
+        return cls(s.label, s.relocate_every, s.estimate, reading, s.located_cycle, _alerts_seen=s.alerts_seen,
+                   _asked=s.asked)
 
     def view(self, tool_mm: Vec3) -> TargetView | None:
         """What the Executor is told this cycle, with the offset from `tool_mm` (measured now)."""

@@ -11,10 +11,10 @@ import sys
 from collections.abc import Sequence
 
 from harness.errors import HarnessError
-from server.commands import calibrate, diagnose, evaluate, export, hw, run, serve, tasks
+from server.commands import calibrate, diagnose, evaluate, export, fork, hw, run, serve, tasks
 from server.commands.errors import CLIError, Parser
 
-COMMANDS = (tasks, run, evaluate, calibrate, hw, diagnose, export, serve)
+COMMANDS = (tasks, run, fork, evaluate, calibrate, hw, diagnose, export, serve)
 """The command modules, in the order `motormind --help` lists them."""
 
 

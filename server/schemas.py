@@ -7,6 +7,7 @@ from typing import Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, StrictInt, field_validator, model_validator
 
+from harness.actions import Action
 from harness.config import ABLATIONS, Ablation, Budgets
 from harness.events import Event
 from harness.status import EpisodeStatus
@@ -182,10 +183,21 @@ class PromptIn(BaseModel):
 
 class CommandOut(BaseModel):
     episode_id: str
-    command: Literal["prompt", "stop", "estop"]
+    command: Literal["prompt", "stop", "estop", "takeover", "jog", "handback"]
     delivered: bool
     latency_ms: float | None = Field(None, description="from the server sending it to the episode applying it")
     error: str | None = None
+    message: str | None = Field(None, description="the episode's answer (a jog: accepted by the controller)")
+
+
+class JogIn(BaseModel):
+    """One mid-level action for the arm while the operator has it (after `POST .../takeover`); it
+    runs through the episode's controller and safety envelope like any action the model proposes."""
+
+    model_config = ConfigDict(extra="forbid", json_schema_extra={"examples": [
+        {"action": {"type": "move", "direction": "up", "distance_mm": 20}}]})
+
+    action: Action
 
 
 class EndpointOut(BaseModel):
@@ -276,3 +288,35 @@ class EvaluationRecord(BaseModel):
     wall_time_s: float = 0.0
     assisted: list[str] = Field(default=[], description="operator help it had (left out of success unless "
                                 "the specification includes assisted episodes)")
+
+
+class ForkIn(BaseModel):
+    """A new episode from a stored episode's snapshot at the top of executor cycle `cycle`, with
+    another backend, instruction or ablations (unset: the origin's)."""
+
+    model_config = ConfigDict(extra="forbid", json_schema_extra={"examples": [
+        {"cycle": 3, "backend": {"name": "replay"}},
+        {"cycle": 2, "ablations": ["no-verifier"]}]})
+
+    cycle: int = Field(ge=1, le=MAX_SEED, description="the executor cycle (1-based) to start at: it runs again")
+    backend: BackendSpec | None = Field(default=None, description=(
+        "unset: the origin's backend; `{\"name\": \"replay\"}` without `replay_from`: the origin's own recorded "
+        "answers from the snapshot on (a reproduction)"))
+    ablations: list[Ablation] | None = Field(default=None, max_length=len(ABLATIONS),
+                                             description="unset: the origin's ablations")
+    schedule: Literal["concurrent", "sync"] | None = Field(default=None, description="unset: the origin's")
+    instruction: str | None = Field(default=None, min_length=1, max_length=2000, description=(
+        "a new instruction from the fork point on, given as an operator's prompt change at once"))
+
+    @field_validator("instruction")
+    @classmethod
+    def _not_blank(cls, v: str | None) -> str | None:
+        if v is not None and not v.strip():
+            raise ValueError("the new instruction must not be blank")
+        return None if v is None else v.strip()
+
+
+class ForkOut(BaseModel):
+    job: JobOut
+    episode_id: str = Field(description="the fork's episode")
+    forked_from: dict[str, Any] = Field(description="{episode_id, cycle}: the origin and its snapshot")

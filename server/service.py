@@ -10,6 +10,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from harness.operator import JOG_VERDICT_S
 from harness.status import TERMINAL_STATUSES
 from server import catalog
 from server.backend_spec import BackendSpec
@@ -18,11 +19,13 @@ from server.errors import Conflict, NotFound
 from server.evaluation import stored
 from server.evaluation.spec import EvalSpec
 from server.runner import JobRunner
-from server.schemas import EpisodeOut, EvaluationCreated, EvaluationOut, JobCreate, JobOut, Progress
+from server.schemas import EpisodeOut, EvaluationCreated, EvaluationOut, ForkIn, ForkOut, JobCreate, JobOut, Progress
 from server.settings import Settings
 from server.store import TERMINAL_EPISODE, EpisodeRow, JobRow, Store
 
 log = logging.getLogger("motormind.audit")
+JOG_ACK_S = JOG_VERDICT_S + 1.0
+"""How long the service waits for a jog's ack: the episode's verdict, plus the pipe both ways."""
 METRIC_KEYS = ("cycles", "vlm_calls", "wall_time_s", "sim_time_s", "replans", "subgoals_done", "subgoals_total",
                "backend", "oracle", "predicate", "perturbation", "clock_lag_s", "max_backlog_s", "sim_profile", "conveyor",
                "stages")
@@ -99,6 +102,9 @@ class Service:
         each with its variant. Returns the job with its episode count, and whether it was created now."""
         if self.settings.arm_config is not None:
             raise Conflict("evaluations run on the simulator; this server drives the real arm (--robot xarm:...)")
+        if spec.paired:
+            raise BadField(("body", "paired"), "paired evaluations run from the command line (motormind eval "
+                           "--paired); over REST, fork episodes with POST /episodes/{id}/fork")
         self._check_backend(spec.backend)
         fields = stored.job_fields(spec)
         digest = hashlib.sha256(json.dumps({"evaluation": fields["evaluation"]}, sort_keys=True).encode()).hexdigest()
@@ -263,6 +269,23 @@ class Service:
                                                                            else None),
                           operator_outcome=summary.get("operator_outcome"), variant=row.variant)
 
+    def fork(self, episode_id: str, body: ForkIn) -> ForkOut:
+        """Queue a new episode from a stored episode's cycle snapshot (`server.fork`)."""
+        from server import fork
+        from server.runner.fork_data import replays_origin
+
+        if self.settings.arm_config is not None:
+            raise Conflict("forks run on the simulator; this server drives the real arm (--robot xarm:...)")
+        plan = fork.plan(self.store, episode_id, body)
+        if body.backend is not None and not replays_origin(plan.spec["backend"]):
+            self._check_backend(body.backend)
+        self._check_size(1)
+        job = fork.create_job(self.store, plan)
+        self.runner.wake()
+        out = self.job(job.id)
+        return ForkOut(job=out, episode_id=out.episode_ids[0], forked_from={"episode_id": episode_id,
+                                                                            "cycle": body.cycle})
+
     def set_outcome(self, episode_id: str, success: bool, by: str = "operator") -> None:
         """Record an operator's judgement of an ended episode that has no success predicate (a real
         robot); the simulator's predicate is never overridden."""
@@ -280,12 +303,13 @@ class Service:
         row = self.episode_row(episode_id)
         if row.status != "running":
             raise Conflict(f"episode {episode_id} is {row.status}; operator commands need a running episode")
-        ack = self.runner.command(episode_id, kind, arg)
+        ack = self.runner.command(episode_id, kind, arg, timeout_s=JOG_ACK_S if kind == "jog" else 1.0)
         if ack is None:
             raise Conflict(f"episode {episode_id} is not running on this server")
         latency = ack.get("latency_s")
         return {"episode_id": episode_id, "command": kind, "delivered": bool(ack.get("ok")),
-                "latency_ms": None if latency is None else round(latency * 1000, 3), "error": ack.get("error")}
+                "latency_ms": None if latency is None else round(latency * 1000, 3), "error": ack.get("error"),
+                "message": ack.get("message") or None}
 
 
 def registry_is_oracle(name: str) -> bool:

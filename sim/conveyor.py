@@ -26,8 +26,8 @@ from __future__ import annotations
 
 import math
 import threading
-from dataclasses import dataclass
-from typing import TYPE_CHECKING
+from dataclasses import asdict, dataclass
+from typing import TYPE_CHECKING, Any
 
 import mujoco
 import numpy as np
@@ -214,6 +214,16 @@ class Conveyor:
     def _set(self, name: str, state: RiderState) -> None:
         with self._lock:
             self._state[name] = state
+
+    def snapshot_state(self) -> dict[str, Any]:
+        """What a cycle snapshot keeps (stepping thread): the belt's clock and what became of each rider."""
+        with self._lock:
+            return {"t0": self._t0, "last_s": self.last_s, "riders": {n: asdict(s) for n, s in self._state.items()}}
+
+    def restore(self, state: dict[str, Any]) -> None:
+        with self._lock:
+            self._t0, self.last_s = state["t0"], float(state["last_s"])
+            self._state = {n: RiderState(**s) for n, s in state["riders"].items()}
 
     def state(self, name: str) -> RiderState:
         with self._lock:

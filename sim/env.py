@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import os
 from collections.abc import Callable
+from dataclasses import asdict
 from types import TracebackType
 from typing import Any
 
@@ -21,18 +22,21 @@ from harness.events import BodyPose, EventSink, InterventionPayload, ScenePosesP
 from harness.geometry import rpy_to_matrix
 from harness.operator import OperatorChannel
 from harness.robot import CancelToken, Robot, WaitStep
+from harness.snapshot import HarnessSnapshot
 from harness.vlm.protocol import VLM
 from sim.armsim import CONTROL_DT
 from sim.cameras import CAMERAS_ENV
 from sim.catalog import get_entry
 from sim.conveyor import Conveyor
+from sim.errors import SimError
+from sim.fork import ForkStart, SnapshotSink, cycle_top
 from sim.oracle import Goal, ObjectView, OracleMode, OracleScene, OracleVLM
 from sim.oracle.goal_parse import parse_goal
 from sim.oracle.noise import OracleNoise
 from sim.robot import Clock, SimRobot
 from sim.scene import build_scene
 from sim.tasks.grasp_line import with_grasp_line
-from sim.tasks.interventions import Fired, ReplaceInstruction, make_tracker
+from sim.tasks.interventions import Fired, InterventionTracker, ReplaceInstruction, make_tracker
 from sim.tasks.judge import GoalCheck, judge_tree, simple_goal
 from sim.tasks.predicates import on_table
 from sim.tasks.spec import TaskSpec
@@ -155,15 +159,33 @@ class TaskEnv:
                     progress: Callable[[str], None] | None = None, sinks: list[EventSink] | None = None,
                     operator: OperatorChannel | None = None, frame_sink: FrameSink | None = None,
                     episode_id: str | None = None, per_role: dict[str, VLM] | None = None,
-                    monitor_period_s: float = 1.0, record_frames_hz: float | None = None) -> dict[str, Any]:
+                    monitor_period_s: float = 1.0, record_frames_hz: float | None = None,
+                    snapshots: SnapshotSink | None = None, fork: ForkStart | None = None) -> dict[str, Any]:
+        """`snapshots`: called with an `EpisodeSnapshot` at the top of every executor cycle (the
+        SimRobot itself only, not an adapter over it); `fork`: start from another episode's
+        snapshot instead of the beginning (`sim.fork`)."""
         config = episode_config(config or EpisodeConfig(), self.task)
         backend = backend or self.oracle()
         operator = operator or OperatorChannel()
+        if (snapshots is not None or fork is not None) and self.actor is not self.robot:
+            raise SimError("cycle snapshots and forks need the simulated robot itself (--robot sim)")
+        resume = fork.resume_point(self) if fork is not None else None
+
+        def checkpoint(harness: HarnessSnapshot) -> None:  # tracker: made below, before the loop runs
+            cycle_top(self, tracker, backend, snapshots)(harness)
+
+        self.robot.warm_up()  # the first render's GL set-up, before an operator can send a command
         controller = Controller(self.actor, config.envelope, self.home_pos_mm, self.home_rpy_deg)
+        from sim.manifest import episode_manifest
+
         episode = Episode(self.actor, backend, self.goal.instruction, config, episode_id=episode_id, sinks=sinks,
                           operator=operator, controller=controller, frame_sink=frame_sink, progress=progress,
-                          sim_clock=self.robot.sim_time, per_role=per_role, monitor_period_s=monitor_period_s)
+                          sim_clock=self.robot.sim_time, per_role=per_role, monitor_period_s=monitor_period_s,
+                          manifest=episode_manifest(self), checkpoint=checkpoint if self.actor is self.robot else None,
+                          resume=resume)
         tracker = make_tracker(self.task, self.seed, on_fire=lambda fired: self._on_fire(fired, episode, operator))
+        if fork is not None:
+            fork.restore_task(self, tracker, backend)
         operator.on_command(self._on_operator_command)
         def emit_poses(bodies: dict[str, BodyPose]) -> None:
             episode.log.emit(ScenePosesPayload(bodies=bodies))
@@ -220,6 +242,25 @@ class TaskEnv:
             "conveyor": None if self.conveyor is None else self.conveyor.summary(),
             "perturbation": self.task.perturbation,
         }
+
+    # ---- the task's side of a cycle snapshot (stepping thread) -----------------------------
+    def task_state(self, tracker: InterventionTracker) -> dict[str, Any]:
+        """The goal in force, the instruction change, the interventions, stages and belt."""
+        return {"goal": asdict(self.goal), "change": None if self._change is None else asdict(self._change),
+                "intervention_prompt": self._intervention_prompt, "interventions": tracker.state(),
+                "stages": self.stages.state(),
+                "conveyor": None if self.conveyor is None else self.conveyor.snapshot_state()}
+
+    def restore_task_state(self, tracker: InterventionTracker, state: dict[str, Any]) -> None:
+        g, change = state["goal"], state["change"]
+        self.goal = Goal(**{**g, "keep_on_table": tuple(g["keep_on_table"])})
+        self._change = None if change is None else \
+            ReplaceInstruction(**{**change, "keep_on_table": tuple(change["keep_on_table"])})
+        self._intervention_prompt = state["intervention_prompt"]
+        tracker.restore(state["interventions"])
+        self.stages.restore(state["stages"])
+        if self.conveyor is not None and state["conveyor"] is not None:
+            self.conveyor.restore(state["conveyor"])
 
     # ---- environment side of interventions and prompt changes --------------------------
     def _on_fire(self, fired: Fired, episode: Episode, operator: OperatorChannel) -> None:

@@ -12,7 +12,8 @@ from typing import Any, Protocol
 
 Message = dict[str, Any]
 """A stream message: ``{"type": "event", "event": {...}}``, ``{"type": "frame", "episode_id",
-"seq", "camera", "t_sim", "t_wall", "jpeg": bytes}`` or ``{"type": "status", "status", ...}``."""
+"seq", "camera", "t_sim", "t_wall", "jpeg": bytes}``, ``{"type": "live", "live": LiveFrame |
+LivePoses}`` (the dashboard's own stream, `web.live`; latest wins) or ``{"type": "status", "status", ...}``."""
 
 
 class ControlError(Exception):
@@ -68,6 +69,26 @@ class Control(Protocol):
     def prompt(self, episode_id: str, text: str) -> str:
         ...
 
+    def fork(self, episode_id: str, cycle: int, backend: dict[str, Any] | None, ablations: list[str] | None) -> str:
+        """Queue a new episode from a stored episode's snapshot at the top of executor cycle `cycle`
+        with `backend` and `ablations` (None: the origin's; backend `{"name": "replay"}`: the origin's
+        own answers); returns its id."""
+        ...
+
     def mark_outcome(self, episode_id: str, success: bool) -> str:
         """Record an operator's judgement of an ended episode (real robots have no predicate)."""
+        ...
+
+    def take_over(self, episode_id: str) -> str:
+        """Pause the harness and give the operator the arm (it holds at its next action boundary)."""
+        ...
+
+    def jog(self, episode_id: str, action: dict[str, Any]) -> str:
+        """Run one mid-level action (a `harness.actions.Action` as JSON) while the operator has the
+        arm, through the episode's controller and safety envelope; a refusal raises ControlError
+        with the envelope's reason."""
+        ...
+
+    def hand_back(self, episode_id: str) -> str:
+        """Give the arm back to the harness: the episode continues from where the operator left it."""
         ...

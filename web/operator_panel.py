@@ -1,7 +1,8 @@
 """The per-client GUI: live controls, launch form and replay transport, gated by the client's role.
 
 A viewer sees everything and may stop and emergency-stop; only an operator gets the launch form,
-the prompt box and the outcome buttons (and the actions check the role again when pressed).
+the prompt box, the outcome buttons and the takeover controls (`web.takeover`: pause the harness,
+jog the arm by buttons and keys, hand back); the actions check the role again when pressed.
 Callbacks never touch view state: they post to the dashboard's single worker thread.
 """
 
@@ -14,6 +15,7 @@ from typing import TYPE_CHECKING, Any
 import viser
 
 from harness.config import ABLATIONS
+from web.takeover import TakeoverControls, build_takeover
 
 if TYPE_CHECKING:
     from web.view import View
@@ -49,6 +51,8 @@ class Controls:
     timeline: Any = None
     play: Any = None
     speed: Any = None
+    fork: Any = None
+    takeover: TakeoverControls | None = None
 
 
 def _user(handler: Callable[[viser.GuiEvent[Any]], None]) -> Callable[[viser.GuiEvent[Any]], None]:
@@ -89,6 +93,7 @@ def build_controls(view: View, gui: viser.GuiApi, tasks: list[str], backends: li
             c.outcome_ok.on_click(lambda _: view.act("outcome", "success"))
             c.outcome_bad = gui.add_button("Mark failure", color="gray", icon=viser.Icon.X)
             c.outcome_bad.on_click(lambda _: view.act("outcome", "failure"))
+            c.takeover = build_takeover(view, gui)
     with tabs.add_tab("Launch", viser.Icon.ROCKET):
         if not operator:
             gui.add_markdown("Launching needs the operator token.")
@@ -117,6 +122,11 @@ def build_controls(view: View, gui: viser.GuiApi, tasks: list[str], backends: li
         c.play = gui.add_button("Play / pause", icon=viser.Icon.PLAYER_PLAY, disabled=True)
         c.play.on_click(lambda _: view.post(view.toggle_play))
         c.speed = gui.add_dropdown("Speed", SPEEDS, initial_value="1x")
+        if operator:  # a new episode from the replayed one's snapshot at the cursor (web.replay)
+            c.fork = gui.add_button("Fork from here", icon=viser.Icon.GIT_FORK, hint=(
+                "a new episode from this episode's state at the cursor's executor cycle, with the Launch tab's "
+                "backend and ablations (backend replay: this episode's own answers)"))
+            c.fork.on_click(lambda _: view.act("fork", _launch_spec(c, models or {})))
     return c
 
 

@@ -1,4 +1,5 @@
-"""Replay of a stored episode: its whole record, a cursor in time, and the keyframes under it.
+"""Replay of a stored episode: its whole record, a cursor in time, the keyframes under it, and
+"fork from here" (a new episode from the episode's cycle snapshot at the cursor).
 
 Seeking forward folds the next events into the state; seeking back rebuilds it from the start
 (thousands of typed events, parsed once on loading, fold in milliseconds). Camera images are the stored keyframes: the newest
@@ -8,11 +9,12 @@ kept frame at or before the cursor (not every frame event has one).
 from __future__ import annotations
 
 import bisect
+from typing import Any
 
 from pydantic import ValidationError
 
-from harness.events import Event, EventSchemaError, FramePayload, parse_event
-from web.control_protocol import Control
+from harness.events import Event, EventSchemaError, FramePayload, ProposalPayload, parse_event
+from web.control_protocol import Control, ControlError
 from web.state import EpisodeState
 
 PAGE = 2000
@@ -60,6 +62,16 @@ class Timeline:
             self.state.episode_id = self.episode_id
         return self.state
 
+    def fork_cycle(self) -> int | None:
+        """The executor cycle "fork from here" starts at: the first cycle proposed after the cursor
+        (the fork starts from the state the episode was in as that cycle began, and decides it
+        anew), else the last one; None for an episode without executor cycles."""
+        cycles = [(i, e.payload.cycle) for i, e in enumerate(self.events) if isinstance(e.payload, ProposalPayload)]
+        if not cycles:
+            return None
+        upcoming = [c for i, c in cycles if i >= self.cursor]  # events[:cursor] are at or before the cursor
+        return upcoming[0] if upcoming else cycles[-1][1]
+
     def frame(self, camera: str) -> tuple[int, bytes] | None:
         """The newest stored keyframe of `camera` at or before the cursor."""
         seqs = self.frames.get(camera, [])
@@ -78,3 +90,14 @@ class Timeline:
                 return seqs[i], jpeg
             i -= 1
         return None
+
+
+def fork_from_cursor(timeline: Timeline, backend: dict[str, Any] | None,
+                     ablations: list[str] | None) -> tuple[str, int]:
+    """"Fork from here": a new episode from the replayed episode's snapshot at the cursor's cycle
+    (`Timeline.fork_cycle`); returns its id and the cycle."""
+    cycle = timeline.fork_cycle()
+    if cycle is None:
+        raise ControlError("this episode has no executor cycle to fork from")
+    return timeline.control.fork(timeline.episode_id, cycle, backend, ablations), cycle
+

@@ -37,6 +37,7 @@ from harness.events import (
     ScenePosesPayload,
     SubgoalEndPayload,
     SubgoalStartPayload,
+    TakeoverPayload,
     TargetEstimatePayload,
     VerdictPayload,
     VLMCallPayload,
@@ -97,6 +98,7 @@ class EpisodeState:
     scene_seq: int = -1
     poses: dict[str, BodyPose] = field(default_factory=dict)
     poses_seq: int = -1
+    poses_t_sim: float = -1.0  # the sim time of the latest poses (the live stream's may be newer)
     tool_mm: list[float] | None = None
     plan: list[Subgoal] = field(default_factory=list)
     replans: int = 0
@@ -190,6 +192,8 @@ class EpisodeState:
                 self.operator_log.append(f"{p.command} {p.text}".strip())
             case InterventionPayload():
                 self.operator_log.append(f"intervention: {p.description}")
+            case TakeoverPayload():
+                self.operator_log.append(_takeover_line(p))
             case EpisodeEndPayload():
                 self.end, self.status = p, p.status
                 self.failure, self.failure_detail = p.failure, p.failure_detail
@@ -198,7 +202,7 @@ class EpisodeState:
     # ---- the handlers with more than a line or two ------------------------------------------
     def _on_poses(self, p: ScenePosesPayload, seq: int) -> None:
         self.poses.update(p.bodies)
-        self.poses_seq = seq
+        self.poses_seq, self.poses_t_sim = seq, self.t_sim
         tcp = self.poses.get("tcp")
         if tcp is not None:
             self.tool_mm = list(tcp.pos_mm)
@@ -235,3 +239,10 @@ class EpisodeState:
     @property
     def ended(self) -> bool:
         return self.status in TERMINAL
+
+
+def _takeover_line(p: TakeoverPayload) -> str:
+    """The operator log's line for a takeover event."""
+    if p.phase == "jog":
+        return f"jog {p.action}: " + ("accepted" if p.accepted else f"refused ({p.message})")
+    return f"takeover {p.phase}: {p.message}".rstrip(": ")

@@ -2,6 +2,8 @@
 
 All methods except `act` run on the dashboard's worker thread (via `post`), so view state has a
 single writer. `act` runs on viser's callback threads: it checks the role and calls the control.
+A live view also gets the dashboard's stream (web/live.py): its frames go to the camera panels
+(web/camera_panels.py), its poses to the 3D mirror, each where newer than the events' own.
 """
 
 from __future__ import annotations
@@ -10,28 +12,22 @@ import time
 from collections.abc import Callable
 from typing import TYPE_CHECKING, Any
 
-import cv2
-import numpy as np
 import viser
 
 from web import panels
+from web.camera_panels import CameraPanels, EventImage
 from web.control_protocol import ControlError, Message
+from web.live import LiveFrame, LivePoses
 from web.operator_panel import FOLLOW_LATEST, NO_EPISODES, build_controls
-from web.replay import Timeline
+from web.replay import Timeline, fork_from_cursor
 from web.scene import SceneMirror
 from web.state import EpisodeState
 
 if TYPE_CHECKING:
     from web.dashboard import Dashboard
 
-FRUSTUM_IMAGE_PERIOD_S = 0.25
-RENDER_PERIOD_S = 0.05  # at most 20 redraws a second per client: poses at 10 Hz or more, no flood
-OPERATOR_ONLY = ("prompt", "launch", "outcome")
-
-
-def decode_jpeg(jpeg: bytes) -> np.ndarray | None:
-    img = cv2.imdecode(np.frombuffer(jpeg, dtype=np.uint8), cv2.IMREAD_COLOR)
-    return None if img is None else cv2.cvtColor(img, cv2.COLOR_BGR2RGB)
+RENDER_PERIOD_S = 0.04  # at most 25 redraws a second per client: the stream's 20 Hz poses, no flood
+OPERATOR_ONLY = ("prompt", "launch", "outcome", "fork")
 
 
 class View:
@@ -43,12 +39,10 @@ class View:
         self.episode_id: str | None = None
         self.task = ""
         self.notice = ""
-        self.images: dict[str, tuple[int, bytes, float]] = {}
+        self.live_poses: LivePoses | None = None
         self._token = 0
         self._unsub: Callable[[], None] | None = None
         self._html: dict[str, str] = {}
-        self._frustum_at: dict[str, tuple[int, float]] = {}
-        self._cam_html: dict[str, Any] = {}
         self.timeline: Timeline | None = None
         self.playing = False
         self._play_clock = 0.0
@@ -65,6 +59,7 @@ class View:
                 self.boxes[key] = gui.add_html("")
         self.cam_folder = gui.add_folder("Cameras", order=30)
         self.mirror = SceneMirror(client.scene)
+        self.cameras = CameraPanels(client, self.cam_folder, self.mirror, dash.stream_stats)
 
     # ---- plumbing ------------------------------------------------------------------------
     def post(self, fn: Callable[..., None], *args: Any) -> None:
@@ -92,6 +87,14 @@ class View:
                 new_id = control.launch(**arg)
                 self.post(self.follow, new_id, False)
                 self.post(self.notify, "Launched", f"episode {new_id}: {arg['task']} seed {arg['seed']}")
+                return
+            if kind == "fork":  # "fork from here" on the replay timeline
+                timeline = self.timeline
+                if timeline is None or self.mode != "replay":
+                    raise ControlError("open a stored episode in the Replay tab first")
+                new_id, cycle = fork_from_cursor(timeline, arg["backend"], arg["ablations"])
+                self.post(self.follow, new_id, False)
+                self.post(self.notify, "Forked", f"episode {new_id} from {timeline.episode_id} at cycle {cycle}")
                 return
             if episode is None:
                 raise ControlError("no episode selected")
@@ -137,9 +140,8 @@ class View:
         self.task = str(info.get("task", ""))
         self.state = EpisodeState(episode_id=episode_id, instruction=str(info.get("instruction", "")),
                                   status=str(info.get("status", "queued")))
-        self.images.clear()
-        self._frustum_at.clear()
-        self._html = {k: v for k, v in self._html.items() if not k.startswith("seq:")}
+        self.cameras.clear()
+        self.live_poses = None
         self.timeline, self.playing = None, False
         self.mirror.clear()
         self.dirty = True
@@ -154,7 +156,16 @@ class View:
         if kind == "event":
             self.state.apply(msg["event"])
         elif kind == "frame":
-            self.images[str(msg["camera"])] = (int(msg["seq"]), msg["jpeg"], float(msg.get("t_wall") or 0.0))
+            self.cameras.event_frame(str(msg["camera"]), EventImage(int(msg["seq"]), msg["jpeg"],
+                                                                    float(msg.get("t_sim") or 0.0),
+                                                                    float(msg.get("t_wall") or 0.0)))
+        elif kind == "live":
+            live = msg["live"]
+            if isinstance(live, LiveFrame):
+                self.cameras.live_frame(live)
+            elif isinstance(live, LivePoses):
+                self.live_poses = live
+                self.dash.stream_stats.got_poses(live)
         elif kind == "status":
             self.state.set_status(str(msg["status"]), msg)
         self.dirty = True
@@ -207,7 +218,7 @@ class View:
         for camera in list(self.timeline.frames):
             got = self.timeline.frame(camera)
             if got is not None:
-                self.images[camera] = (got[0], got[1], 0.0)
+                self.cameras.event_frame(camera, EventImage(got[0], got[1], 0.0, 0.0))
         self.dirty = True
 
     def toggle_play(self) -> None:
@@ -237,6 +248,12 @@ class View:
             self._html[key] = html
             handle.content = html
 
+    def wait_s(self) -> float | None:
+        """Seconds until this view may redraw (None: nothing to redraw); the dashboard's loop wakes then."""
+        if not self.dirty:
+            return None
+        return max(0.0, RENDER_PERIOD_S - (time.monotonic() - self._rendered_at))
+
     def render(self) -> None:
         now = time.monotonic()
         if not self.dirty or now - self._rendered_at < RENDER_PERIOD_S:
@@ -262,28 +279,9 @@ class View:
         self._set("alerts", self.boxes["alerts"], panels.alerts_panel(s))
         self._set("verdicts", self.boxes["verdicts"], panels.verdicts_panel(s))
         self._set("latency", self.boxes["latency"], panels.latency_panel(s))
-        self.mirror.sync(s)
-        self._render_cameras()
-
-    def _render_cameras(self) -> None:
-        names = [c.name for c in self.state.scene.cameras] if self.state.scene is not None else []
-        for name in names + [n for n in self.images if n not in names]:
-            handle = self._cam_html.get(name)
-            if handle is None:
-                with self.cam_folder:
-                    handle = self._cam_html[name] = self.client.gui.add_html("")
-            seq, jpeg, t_wall = self.images.get(name, (-1, None, 0.0))
-            if self._html.get(f"seq:{name}") != str(seq) or f"cam:{name}" not in self._html:
-                self._html[f"seq:{name}"] = str(seq)
-                self._set(f"cam:{name}", handle, panels.camera_panel(name, jpeg, seq, t_wall))
-            last = self._frustum_at.get(name, (-2, 0.0))
-            now = time.monotonic()
-            if jpeg is not None and seq != last[0] and now - last[1] >= FRUSTUM_IMAGE_PERIOD_S:
-                rgb = decode_jpeg(jpeg)
-                if rgb is not None:
-                    self.mirror.set_camera_image(name, rgb)
-                    self._frustum_at[name] = (seq, now)
-                else:
-                    self.dirty = True
-            elif jpeg is not None and seq != last[0]:
-                self.dirty = True  # come back for the frustum image when its period is up
+        live = self.live_poses
+        if self.mirror.sync(s, live) and live is not None:
+            self.dash.stream_stats.drew_poses(live)
+        names = [c.name for c in s.scene.cameras] if s.scene is not None else []
+        if self.cameras.draw(names):
+            self.dirty = True  # come back for a frustum image when its period is up

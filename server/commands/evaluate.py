@@ -22,6 +22,8 @@ examples:
   motormind eval libero_object --condition lan --control --seeds 0-9 --workers 2 --out runs/obj --resume
   motormind eval report runs/goal          rebuild summary.json, episodes.csv, report.md and plots/
   motormind eval compare runs/a runs/b     two runs side by side (differences with 95% intervals)
+  motormind eval pick_place --configs full,no-verifier --paired --seeds 0-4 --out runs/paired
+                                           no-verifier forked from full's states (McNemar's exact test)
 
 files in --out: spec.json, episodes.jsonl (one record per finished episode, appended as each ends),
 events/*.jsonl.gz, episodes.csv, summary.json, report.md, plots/*.png. The oracle backend reads
@@ -52,6 +54,15 @@ def register(sub: Any) -> None:
     h.add_argument("--schedule", choices=("concurrent", "sync"), default="concurrent")
     h.add_argument("--configs", default=None, metavar="NAME[,NAME...]",
                    help=f"several configurations in one run, from the presets: {', '.join(PRESETS)}")
+    h.add_argument("--paired", action="store_true",
+                   help="paired comparison: the first of --configs is the baseline, run with a snapshot per cycle; "
+                        "the others fork each baseline episode at its decision points (per-decision win/loss, "
+                        "McNemar's exact test; paired.md, paired.json; docs/fork.md)")
+    h.add_argument("--paired-control", action="store_true",
+                   help="--paired: also fork the baseline configuration itself at the same points (a check: its "
+                        "forks should end as the baseline did)")
+    h.add_argument("--decision-points", choices=("attempts", "cycles"), default="attempts",
+                   help="--paired: fork at the first cycle of every subgoal attempt (default) or at every cycle")
     h.add_argument("--clock", choices=("paused", "realtime"), default=None,
                    help="default: each task's own (realtime for the online suites, paused for the base suites)")
     h.add_argument("--wall-budget", type=float, default=None, help="episode wall-clock budget in seconds")
@@ -87,6 +98,8 @@ def spec_from_args(args: argparse.Namespace) -> Any:
     from harness.config import Budgets
     from server.evaluation.spec import Configuration, EvalSpec
 
+    if args.paired_control and not args.paired:
+        raise CLIError("--paired-control goes with --paired")
     if args.configs and (args.ablate or args.schedule != "concurrent"):
         raise CLIError("give --configs or --ablate/--schedule, not both")
     try:
@@ -97,7 +110,9 @@ def spec_from_args(args: argparse.Namespace) -> Any:
         budgets = None if args.wall_budget is None else Budgets(wall_clock_s=args.wall_budget)
         return EvalSpec(targets=args.targets, conditions=[c.strip() for c in args.condition.split(",") if c.strip()],
                         seeds=_seeds(args), backend=backend_spec(args), configs=configs, clock=args.clock,
-                        budgets=budgets, control=args.control, include_assisted=args.include_assisted)
+                        budgets=budgets, control=args.control, include_assisted=args.include_assisted,
+                        paired=args.paired, paired_control=args.paired_control,
+                        decision_points=args.decision_points)
     except ValidationError as err:
         first = err.errors()[0]
         where = ".".join(str(p) for p in first["loc"])
@@ -129,7 +144,9 @@ def cmd_eval(args: argparse.Namespace) -> int:
             spec = spec_from_args(args)
         if args.workers < 1:
             raise CLIError("--workers must be at least 1")
-        jobs, _ = spec.jobs()
+        if spec.paired and args.ray:
+            raise CLIError("--paired runs in local workers (--workers), not on Ray")
+        jobs, _ = (spec.baseline() if spec.paired else spec).jobs()
         if not jobs:
             raise CLIError("no episode to run: every condition was skipped for every task (see spec.json)")
         progress = Progress(len(jobs), live=False if args.quiet else None)
@@ -161,7 +178,15 @@ def _finish(summary: dict[str, Any], folder: Path, as_json: bool) -> int:
             print(f"{g['config']:<16} {where:<14} {g['successes']:>4}/{g['episodes']:<4} "
                   f"{100 * g['success_rate']:5.1f}% [{100 * low:.1f}, {100 * high:.1f}]  wall {g['mean_wall_s']:.1f} s  "
                   f"time score {g['time_score']:.2f}")
+    for c in (summary.get("paired") or {}).get("comparisons", []):
+        e = c["per_episode"]
+        what = "control (the baseline forked)" if c["config"] == c["baseline"] else c["config"]
+        print(f"paired {what} vs {c['baseline']}: {c['decisions']} decisions, {c['baseline']} wins "
+              f"{c['baseline_wins']}, {'its forks' if c['config'] == c['baseline'] else c['config']} wins {c['fork_wins']}, ties {c['both_succeed']}+{c['both_fail']}; "
+              f"McNemar exact p = {c['mcnemar_p']:.4g} (one decision per episode: {e['baseline_wins']}:{e['fork_wins']}, "
+              f"p = {e['mcnemar_p']:.4g})")
     print(f"{summary['backend_label']}; files in {folder}: report.md, summary.json, episodes.csv, plots/"
+          + (", paired.md, paired.json" if summary.get("paired") else "")
           + ("" if summary["complete"] else f" (incomplete: {summary['episodes']}/{summary['expected_episodes']})"))
     return 0
 

@@ -165,7 +165,9 @@ def _run_real(config_path: str, task: Any, config: EpisodeConfig, spec: Any, pro
     """One episode on the real arm: the task's instruction only (no scene, no predicate)."""
     from harness.controller import Controller
     from harness.episode import Episode
+    from harness.manifest import harness_manifest
     from server.robots import open_xarm
+    from server.runner.real_episode import REAL_PACKAGES
 
     if spec.name == "oracle":
         raise CLIError("--backend oracle reads the simulation: use --robot sim or xarm-sim, or a model backend "
@@ -174,8 +176,9 @@ def _run_real(config_path: str, task: Any, config: EpisodeConfig, spec: Any, pro
     try:
         home_pos, home_rpy = robot.home_pose()
         controller = Controller(robot, robot.config.envelope, home_pos, home_rpy)
+        manifest = harness_manifest(robot=robot.name, packages=REAL_PACKAGES, task=task.id)
         result = Episode(robot, spec.build(None), task.instruction, config, controller=controller,
-                         progress=progress).run()
+                         progress=progress, manifest=manifest).run()
     finally:
         robot.close()
     return {"task": task.id, "instruction": task.instruction, "success": None,

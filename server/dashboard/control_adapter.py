@@ -1,5 +1,9 @@
 """`ServiceControl`: the `web.control_protocol.Control` the dashboard is handed, implemented over the
-`Service` (store reads, job submission, operator commands, live subscriptions)."""
+`Service` (store reads, job submission, operator commands, live subscriptions).
+
+A live subscription also gets the dashboard's own stream (`live` bus messages: small frames and
+poses, see docs/streaming.md) and keeps it on while it lasts (`StreamDemand`); each stream
+message is parsed once (`web.live.parse_live`) and that object is shared by every view."""
 
 from __future__ import annotations
 
@@ -14,9 +18,12 @@ from typing import Any
 from pydantic import ValidationError
 from starlette.concurrency import run_in_threadpool
 
+from harness.actions import parse_action
+from harness.errors import ActionValidationError
 from server import catalog, wire
+from server.dashboard.stream_demand import StreamDemand
 from server.errors import Conflict, NotFound
-from server.schemas import JobCreate
+from server.schemas import ForkIn, JobCreate
 from server.service import BadField, Service
 
 log = logging.getLogger("motormind.dashboard")
@@ -28,6 +35,7 @@ class ServiceControl:
 
     def __init__(self, svc: Service, loop: asyncio.AbstractEventLoop) -> None:
         self.svc, self.loop = svc, loop
+        self.demand = StreamDemand(svc)
 
     def _error(self, err: Exception) -> Exception:
         from web.control_protocol import ControlError
@@ -75,6 +83,8 @@ class ServiceControl:
             raise self._error(err) from None
         if not out["delivered"]:
             raise self._error(RuntimeError(out.get("error") or "not delivered"))
+        if out.get("message"):
+            return str(out["message"])
         return f"delivered to {episode_id} in {out['latency_ms']} ms"
 
     def stop(self, episode_id: str) -> str:
@@ -85,6 +95,28 @@ class ServiceControl:
 
     def prompt(self, episode_id: str, text: str) -> str:
         return self._command(episode_id, "prompt", text.strip()[:2000])
+
+    def take_over(self, episode_id: str) -> str:
+        self._command(episode_id, "takeover", "")
+        return "the harness pauses at its next action boundary; then the arm is yours"
+
+    def jog(self, episode_id: str, action: dict[str, Any]) -> str:
+        try:
+            parsed = parse_action(action)
+        except ActionValidationError as err:
+            raise self._error(err) from None
+        return self._command(episode_id, "jog", json.dumps(parsed.model_dump(mode="json")))
+
+    def hand_back(self, episode_id: str) -> str:
+        self._command(episode_id, "handback", "")
+        return "the harness has the arm again"
+
+    def fork(self, episode_id: str, cycle: int, backend: dict[str, Any] | None, ablations: list[str] | None) -> str:
+        try:
+            body = ForkIn.model_validate({"cycle": cycle, "backend": backend, "ablations": ablations})
+            return self.svc.fork(episode_id, body).episode_id
+        except (ValidationError, BadField, Conflict, NotFound) as err:
+            raise self._error(err) from None
 
     def mark_outcome(self, episode_id: str, success: bool) -> str:
         try:
@@ -102,7 +134,8 @@ class ServiceControl:
         return unsubscribe
 
     async def _follow(self, episode_id: str, since: int, deliver: Callable[[dict[str, Any]], None]) -> None:
-        sub = self.svc.bus.subscribe(episode_id)  # before reading the store: nothing falls between
+        sub = self.svc.bus.subscribe(episode_id, live=True)  # before reading the store: nothing falls between
+        watching = False
         try:
             next_seq = since
             while True:
@@ -118,8 +151,15 @@ class ServiceControl:
                     deliver({"type": "status", "status": row.status, "success": row.success, "failure": row.failure,
                              "failure_detail": row.failure_detail})
                 return
+            self.demand.watch(episode_id)
+            watching = True
             while True:
                 for msg in await sub.take():
+                    if msg["type"] == "live":
+                        live = _parsed(msg)
+                        if live is not None:
+                            deliver({"type": "live", "live": live})
+                        continue
                     if msg["type"] == "event" and msg["seq"] < next_seq:
                         continue
                     body = json.loads(msg["text"])
@@ -135,5 +175,21 @@ class ServiceControl:
         except Exception:
             log.exception("dashboard subscription to %s failed", episode_id)
         finally:
+            if watching:
+                self.demand.unwatch(episode_id)
             self.svc.bus.unsubscribe(sub)
+
+
+def _parsed(msg: dict[str, Any]) -> Any:
+    """The typed stream message of bus message `msg`, parsed by its first reader and kept in it
+    for the others (the loop's thread is the only one that touches it); None if malformed."""
+    if "parsed" not in msg:
+        from web.live import parse_live
+
+        try:
+            msg["parsed"] = parse_live(msg["data"])
+        except ValueError as err:
+            log.warning("dropping a live message: %s", err)
+            msg["parsed"] = None
+    return msg["parsed"]
 

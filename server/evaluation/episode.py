@@ -26,11 +26,13 @@ def episode_config(spec: EvalSpec, job: EpisodeJob) -> Any:
     return EpisodeConfig.model_validate(fields)
 
 
-def run_job(spec_json: dict[str, Any], job_fields: dict[str, Any]) -> dict[str, Any]:
-    """{"record": ..., "events": [event JSON...]} for one episode of the evaluation."""
+def run_job(spec_json: dict[str, Any], job_fields: dict[str, Any], snapshots: bool = False) -> dict[str, Any]:
+    """{"record": ..., "events": [event JSON...]} for one episode of the evaluation; with
+    `snapshots` also "snapshots": [[cycle, encoded snapshot], ...], one per executor cycle."""
     job = EpisodeJob(**job_fields)
     started = time.time()
     events: list[Event] = []
+    blobs: list[tuple[int, bytes]] = []
     try:
         from sim.env import TaskEnv
         from sim.tasks import get_task
@@ -41,12 +43,23 @@ def run_job(spec_json: dict[str, Any], job_fields: dict[str, Any]) -> dict[str, 
         if task.libero is not None:
             task = perturbed_task(task, job.condition)
         with TaskEnv(task, seed=job.seed, clock=spec.clock or task.clock) as env:
+            sink = None
+            if snapshots:
+                from sim.episode_snapshot import EpisodeSnapshot, encode
+
+                def sink(snap: EpisodeSnapshot) -> None:
+                    blobs.append((snap.cycle, encode(snap)))
             summary = env.run_episode(episode_config(spec, job), backend=spec.backend.build(env),
-                                      sinks=[events.append])
+                                      sinks=[events.append], snapshots=sink)
         record = make_record(job, summary, events)
     except Exception as err:
         detail = "".join(traceback.format_exception_only(type(err), err)).strip()
         record = crash_record(job, detail[:1000])
     record["started_at"], record["ended_at"] = started, time.time()
     kept = [e.model_dump(mode="json") for e in events if e.kind not in KEPT_OUT_KINDS]
-    return {"record": record, "events": kept}
+    return {"record": record, "events": kept, **({"snapshots": blobs} if snapshots else {})}
+
+
+def run_job_with_snapshots(spec_json: dict[str, Any], job_fields: dict[str, Any]) -> dict[str, Any]:
+    """`run_job` with a snapshot per executor cycle (a paired evaluation's baseline)."""
+    return run_job(spec_json, job_fields, snapshots=True)

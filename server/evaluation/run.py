@@ -15,8 +15,11 @@ from server.evaluation.summary import summarize
 def evaluate(spec: EvalSpec, out: EvalDir, *, resume: bool = False, workers: int = 2, ray: str | None = None,
              progress: Progress | None = None, announce: Callable[[str], None] | None = None) -> dict[str, Any]:
     """Run every episode of `spec` not yet in `out` (all of them unless `resume`), then build the
-    files. Returns the summary."""
-    jobs, skipped = spec.jobs()
+    files. Returns the summary. A paired specification runs its baseline configuration with a
+    snapshot per cycle, then the other configurations as forks of it (`server.evaluation.paired`)."""
+    if spec.paired and ray:
+        raise ValueError("a paired evaluation runs in local workers (--workers), not on Ray")
+    jobs, skipped = (spec.baseline() if spec.paired else spec).jobs()
     out.start(spec, skipped, resume)
     by_key = {j.key: j for j in jobs}
     have = [r for r in out.records() if r["key"] in by_key]
@@ -30,6 +33,10 @@ def evaluate(spec: EvalSpec, out: EvalDir, *, resume: bool = False, workers: int
     progress.seed(have)
 
     def on_result(result: dict[str, Any]) -> None:
+        if spec.paired:  # the baseline's snapshots, before its record says it is done
+            from server.evaluation.paired_files import PairedFiles
+
+            PairedFiles(out.path).write_snapshots(result["record"]["key"], result.get("snapshots") or [])
         out.append(result, by_key[result["record"]["key"]])
         progress.update(result["record"])
 
@@ -40,11 +47,16 @@ def evaluate(spec: EvalSpec, out: EvalDir, *, resume: bool = False, workers: int
 
             run_ray(spec_json, todo, on_result, address=ray, workers=workers)
         elif todo:
+            from server.evaluation.episode import run_job, run_job_with_snapshots
             from server.evaluation.local import run_local
 
-            run_local(spec_json, todo, on_result, workers=workers)
+            run_local(spec_json, todo, on_result, workers=workers, fn=run_job_with_snapshots if spec.paired else run_job)
     finally:
         progress.close()
+    if spec.paired:
+        from server.evaluation.paired import run_forks
+
+        run_forks(spec, out, workers, announce, progress.live)
     return build(out)
 
 
@@ -66,8 +78,10 @@ def rediagnosed(out: EvalDir, records: list[dict[str, Any]]) -> list[dict[str, A
 
 
 def build(out: EvalDir, rediagnose: bool = False) -> dict[str, Any]:
-    """summary.json, episodes.csv, report.md and the plots, from the folder's files."""
-    spec = out.load_spec()
+    """summary.json, episodes.csv, report.md and the plots, from the folder's files (a paired
+    evaluation's of its baseline, and paired.json and paired.md)."""
+    paired = out.load_spec()
+    spec = paired.baseline() if paired.paired else paired
     jobs, _ = spec.jobs()
     keys = {j.key for j in jobs}
     records = [r for r in out.records() if r["key"] in keys]
@@ -80,4 +94,8 @@ def build(out: EvalDir, rediagnose: bool = False) -> dict[str, Any]:
     from server.evaluation.plots import write_plots
 
     write_plots(summary, records, out.path / "plots")
+    if paired.paired:
+        from server.evaluation.paired import build as build_paired
+
+        summary["paired"] = build_paired(paired, out)
     return summary

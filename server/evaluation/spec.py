@@ -33,6 +33,7 @@ PRESETS: dict[str, dict[str, Any]] = {
 """Named configurations: the full harness and the ablations of the paper's ablation table."""
 MAX_EVAL_EPISODES = 20_000
 _CONDITION = re.compile(r"^(base|lan|object|swap|task|environment)(:\d{1,3})?$")
+DecisionPoints = Literal["attempts", "cycles"]
 
 
 class Configuration(BaseModel):
@@ -95,6 +96,16 @@ class EvalSpec(BaseModel):
     include_assisted: bool = Field(default=False, description=(
         "count operator-assisted episodes (prompt change, stop, outcome marked) in success; by default they "
         "are flagged and left out of the success figures"))
+    paired: bool = Field(default=False, description=(
+        "a paired comparison (`server.evaluation.paired`): the first configuration is the baseline, run whole "
+        "with a snapshot per executor cycle; every other configuration runs as forks of each baseline episode at "
+        "its decision points, and each fork's outcome is paired with the baseline's (McNemar's exact test)"))
+    paired_control: bool = Field(default=False, description=(
+        "paired: also fork the baseline configuration itself at the same points, a check of the method: such a "
+        "fork continues from the snapshot as the baseline did, so its outcome should be the baseline's"))
+    decision_points: DecisionPoints = Field(default="attempts", description=(
+        "paired: where the baseline episodes are forked: `attempts`, the first cycle of every subgoal attempt; "
+        "`cycles`, every executor cycle"))
 
     @field_serializer("budgets")
     def _only_set_budgets(self, v: Budgets | None) -> dict[str, Any] | None:
@@ -130,6 +141,13 @@ class EvalSpec(BaseModel):
         names = [c.name for c in self.configs]
         if len(set(names)) != len(names):
             raise ValueError(f"configuration names must differ; got {names}")
+        if self.paired and len(self.configs) < 2:
+            raise ValueError("a paired evaluation needs a baseline and at least one other configuration "
+                             "(e.g. --configs full,no-verifier)")
+        planners = {"no-planner" in c.ablations for c in self.configs}
+        if self.paired and len(planners) > 1:
+            raise ValueError("no-planner changes how the plan is made, before the first snapshot: forks keep the "
+                             "baseline's plan, so it cannot be compared by a paired evaluation")
         n = len(self.all_conditions()) * len(self.task_ids()) * len(self.seeds) * len(self.configs)
         if n > MAX_EVAL_EPISODES:
             raise ValueError(f"an evaluation may hold at most {MAX_EVAL_EPISODES} episodes; this one has {n}")
@@ -172,6 +190,10 @@ class EvalSpec(BaseModel):
                 for config in self.configs:
                     jobs.extend(EpisodeJob(config.name, condition, task_id, task.suite, seed) for seed in self.seeds)
         return jobs, skipped
+
+    def baseline(self) -> EvalSpec:
+        """A paired evaluation's baseline: its first configuration alone, run as an ordinary one."""
+        return self.model_copy(update={"configs": self.configs[:1], "paired": False})
 
     def config(self, name: str) -> Configuration:
         for c in self.configs:

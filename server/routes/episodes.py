@@ -1,7 +1,8 @@
-"""/episodes: list, inspect, events, keyframes, and operator commands."""
+"""/episodes: list, inspect, events, keyframes, operator commands, and forks."""
 
 from __future__ import annotations
 
+import json
 from typing import Annotated
 
 from fastapi import APIRouter, Depends, Path, Query, Response
@@ -18,6 +19,9 @@ from server.schemas import (
     EpisodeOut,
     EpisodeStatus,
     EventsPage,
+    ForkIn,
+    ForkOut,
+    JogIn,
     PromptIn,
 )
 from server.service import Service
@@ -85,3 +89,39 @@ async def stop_episode(svc: Svc, _: Annotated[Role, Depends(viewer)], episode_id
 async def estop_episode(svc: Svc, _: Annotated[Role, Depends(viewer)], episode_id: EpisodeId) -> CommandOut:
     """Emergency stop: halt the robot at once."""
     return CommandOut.model_validate(await run_in_threadpool(svc.command, episode_id, "estop", ""))
+
+
+@router.post("/{episode_id}/takeover", status_code=202, response_model=CommandOut,
+             responses={**ERRORS, **NOT_FOUND, **CONFLICT})
+async def take_over(svc: Svc, _: Annotated[Role, Depends(operator)], episode_id: EpisodeId) -> CommandOut:
+    """Pause the harness and take the arm: the running batch stops at its next action boundary and
+    the episode holds (a `takeover` event "start") until `handback`. Stop and e-stop still work."""
+    return CommandOut.model_validate(await run_in_threadpool(svc.command, episode_id, "takeover", ""))
+
+
+@router.post("/{episode_id}/jog", status_code=202, response_model=CommandOut,
+             responses={**ERRORS, **NOT_FOUND, **CONFLICT})
+async def jog(svc: Svc, _: Annotated[Role, Depends(operator)], episode_id: EpisodeId, body: JogIn) -> CommandOut:
+    """One action while the operator has the arm, through the episode's controller and safety
+    envelope: `delivered` false with the reason when it is refused (e.g. outside the workspace)."""
+    arg = json.dumps(body.model_dump(mode="json")["action"])
+    return CommandOut.model_validate(await run_in_threadpool(svc.command, episode_id, "jog", arg))
+
+
+@router.post("/{episode_id}/handback", status_code=202, response_model=CommandOut,
+             responses={**ERRORS, **NOT_FOUND, **CONFLICT})
+async def hand_back(svc: Svc, _: Annotated[Role, Depends(operator)], episode_id: EpisodeId) -> CommandOut:
+    """Hand the arm back to the harness: the episode continues from the state the operator left."""
+    return CommandOut.model_validate(await run_in_threadpool(svc.command, episode_id, "handback", ""))
+
+
+@router.post("/{episode_id}/fork", status_code=201, response_model=ForkOut,
+             responses={**ERRORS, **NOT_FOUND, **CONFLICT})
+async def fork_episode(svc: Svc, _: Annotated[Role, Depends(operator)], episode_id: EpisodeId,
+                       body: ForkIn) -> ForkOut:
+    """A new episode from this episode's snapshot at the top of executor cycle `cycle`, with another
+    backend, instruction, ablations or schedule (unset: the origin's). Backend `{"name": "replay"}`
+    without `replay_from` replays the origin's own answers from the snapshot on: a reproduction.
+    404: no such episode; 409: not ended, or no snapshots; 422: a cycle without a snapshot."""
+    return await run_in_threadpool(svc.fork, episode_id, body)
+

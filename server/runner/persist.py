@@ -1,4 +1,4 @@
-"""The persister thread: worker messages -> store (events, keyframes, results) -> event bus."""
+"""The persister thread: worker messages -> store (events, keyframes, cycle snapshots, results) -> event bus."""
 
 from __future__ import annotations
 
@@ -81,6 +81,8 @@ class Persister:
             elif kind == "frame":
                 self._frame(ep_id, data)
                 out.setdefault(ep_id, []).append(wire.frame_message(ep_id, data))
+            elif kind == "snapshot":  # a cycle snapshot (`sim.episode_snapshot`): stored, never published
+                self.store.add_snapshot(ep_id, int(data["cycle"]), int(data["seq"]), float(data["t_sim"]), data["data"])
             elif kind == "started":
                 out.setdefault(ep_id, []).append(wire.status_message(ep_id, "running"))
             else:

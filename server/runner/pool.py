@@ -21,6 +21,7 @@ from multiprocessing.connection import Connection
 from multiprocessing.process import BaseProcess
 from typing import Any
 
+from server.bus import live_message
 from server.endpoints import EndpointError, ModelEndpoint
 from server.runner.persist import Persister
 from server.runner.worker import run_worker
@@ -67,9 +68,11 @@ def episode_worker_spec(ep: EpisodeRow, spec: dict[str, Any], data_dir: str,
         perturb = perturb_for(ep.task, str(ep.variant["condition"]))
         config["ablations"] = list(ep.variant.get("ablations") or [])
         config["schedule"] = ep.variant.get("schedule") or "concurrent"
+    if spec.get("schedule"):  # a fork's (server.fork): its origin's schedule unless it set one
+        config["schedule"] = spec["schedule"]
     out = {"episode_id": ep.id, "task": ep.task, "seed": ep.seed, "clock": spec.get("clock"), "perturb": perturb,
            "backend": spec.get("backend") or {"name": "oracle"}, "data_dir": data_dir, "config": config,
-           "record_frames_hz": spec.get("record_frames_hz")}
+           "record_frames_hz": spec.get("record_frames_hz"), "fork": spec.get("fork")}
     if robot is not None:
         out.update(robot=dict(robot), instruction=ep.instruction)
     return out
@@ -196,6 +199,10 @@ class JobRunner:
     def _launch(self, ep: EpisodeRow) -> None:
         job = self.store.get_job(ep.job_id)
         worker_spec = episode_worker_spec(ep, dict(job.spec if job else {}), self.data_dir, self.robot)
+        if worker_spec.get("fork"):  # the origin's snapshots (and answers, for a reproduction), from the store
+            from server.runner.fork_data import worker_fork
+
+            worker_spec["fork"] = worker_fork(self.store, worker_spec["fork"], worker_spec["backend"])
         endpoint = self._endpoint(worker_spec["backend"])
         if endpoint is not None:
             worker_spec["endpoint"] = endpoint  # URL and key, from the configuration; never stored
@@ -226,6 +233,8 @@ class JobRunner:
                 break
             if kind == "ack":
                 w.acks.put(data)
+            elif kind == "live":  # the dashboard's stream: never stored, so straight to the bus (latest wins there)
+                self.persister.publish(w.episode_id, [live_message(data)])
             else:
                 self._inbox.put((w.episode_id, kind, data))
         w.process.join(10)

@@ -19,11 +19,13 @@ from harness.config import EpisodeConfig
 from harness.controller import Controller
 from harness.episode import Episode
 from harness.events import EventSink
+from harness.manifest import harness_manifest
 from harness.operator import OperatorChannel
 from harness.vlm.protocol import VLM
 from server.runner.needs_clear import ArmNeedsClear, NeedsClear
 
 CLEAR_FAILURES = ("emergency_stop", "robot_fault")
+REAL_PACKAGES = ("xarm-python-sdk", "numpy")  # a real arm's manifest: software and prompts (no scene to hash)
 
 
 def connect(config_path: str) -> Any:
@@ -52,7 +54,8 @@ def run_real_episode(spec: dict[str, Any], backend: Callable[[], VLM], operator:
         home_pos, home_rpy = robot.home_pose()
         episode = Episode(robot, backend(), spec["instruction"], config, episode_id=episode_id, sinks=sinks,
                           operator=operator, controller=Controller(robot, config.envelope, home_pos, home_rpy),
-                          frame_sink=frame_sink)
+                          frame_sink=frame_sink,
+                          manifest=harness_manifest(robot=robot.name, packages=REAL_PACKAGES, task=str(spec.get("task") or "")))
         stream = PoseStream(robot.scene_poses, episode.log.emit).start()
         try:
             result = episode.run()

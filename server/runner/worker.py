@@ -4,10 +4,13 @@ Protocol (both ends are `multiprocessing.connection.Connection`s of a spawn-cont
 
 * out (worker -> service), the one queue everything leaves through, in order:
   ``("event", Event-dict)``, ``("frame", {seq, camera, t_sim, t_wall, jpeg})``,
-  ``("ack", {command, latency_s})``, and last ``("done", summary)`` or ``("error", {failure, detail})``.
+  ``("ack", {command, latency_s})``, ``("live", message)`` (the dashboard's stream, latest wins:
+  `live_link.py`), ``("snapshot", {cycle, seq, t_sim, data})`` (one per executor cycle of a
+  simulated episode: `fork_episode.py`), and last ``("done", summary)`` or ``("error", {failure, detail})``.
 * cmd (service -> worker): ``("stop", reason, sent_at)``, ``("estop", "", sent_at)``,
-  ``("prompt", text, sent_at)``. A thread blocks on it and applies each through the episode's
-  `OperatorChannel` at once. If the service goes away (EOF) the worker emergency-stops and
+  ``("prompt", text, sent_at)``, ``("stream", settings JSON or "off", sent_at)``. A thread blocks
+  on it and applies each through the episode's `OperatorChannel` (a `stream` lease through the
+  `LiveLink` to the simulator's `LiveStream`) at once. If the service goes away (EOF) the worker emergency-stops and
   exits: a robot must not move without its server. On the real arm (`spec["robot"]`, see
   `real_episode.py`) that e-stop is `XArmRobot.halt()` -> `set_state(4)`, and the worker also sets
   the data directory's "needs operator clear" flag before it exits.
@@ -15,6 +18,7 @@ Protocol (both ends are `multiprocessing.connection.Connection`s of a spawn-cont
 
 from __future__ import annotations
 
+import json
 import os
 import queue
 import threading
@@ -24,10 +28,12 @@ from collections.abc import Callable
 from multiprocessing.connection import Connection
 from typing import Any
 
+from harness.actions import parse_action
 from harness.events import Event
 from harness.operator import OperatorChannel
 from harness.state import Observation
 from harness.vlm.protocol import VLM
+from server.runner.live_link import LiveLink, LiveMarker
 
 PARENT_GONE_EXIT = 75
 _STOP = object()
@@ -42,11 +48,15 @@ def encode_jpeg(rgb: Any, quality: int = 80) -> bytes:
     return bytes(buf)
 
 
-def _sender(outbox: queue.Queue[Any], out: Connection) -> None:
+def _sender(outbox: queue.Queue[Any], out: Connection, live: LiveLink | None = None) -> None:
     while True:
         item = outbox.get()
         if item is _STOP:
             return
+        if isinstance(item, LiveMarker):
+            item = live.take(item) if live is not None else None
+            if item is None:
+                continue
         try:
             out.send(item)
         except (BrokenPipeError, OSError):
@@ -54,7 +64,7 @@ def _sender(outbox: queue.Queue[Any], out: Connection) -> None:
 
 
 def _commands(cmd: Connection, operator: OperatorChannel, outbox: queue.Queue[Any],
-              parent_gone: Callable[[], None] | None = None) -> None:
+              parent_gone: Callable[[], None] | None = None, *, live: LiveLink | None = None) -> None:
     while True:
         try:
             kind, arg, sent_at = cmd.recv()
@@ -66,6 +76,7 @@ def _commands(cmd: Connection, operator: OperatorChannel, outbox: queue.Queue[An
                 finally:
                     os._exit(PARENT_GONE_EXIT)
             os._exit(PARENT_GONE_EXIT)
+        message = ""
         try:
             if kind == "stop":
                 operator.stop(arg or "operator stop")
@@ -73,7 +84,18 @@ def _commands(cmd: Connection, operator: OperatorChannel, outbox: queue.Queue[An
                 operator.emergency_stop()
             elif kind == "prompt":
                 operator.change_prompt(arg)
-            outbox.put(("ack", {"command": kind, "latency_s": round(time.time() - sent_at, 6), "ok": True}))
+            elif kind == "stream":
+                if live is None:
+                    raise RuntimeError("this worker has no live stream")
+                live.request(arg)
+            elif kind == "takeover":
+                operator.pause()
+            elif kind == "handback":
+                operator.resume()
+            elif kind == "jog":
+                message = operator.jog(parse_action(json.loads(arg)))
+            outbox.put(("ack", {"command": kind, "latency_s": round(time.time() - sent_at, 6), "ok": True,
+                                "message": message}))
         except Exception as err:  # a rejected command is reported, never fatal
             outbox.put(("ack", {"command": kind, "ok": False, "error": str(err)}))
 
@@ -116,12 +138,13 @@ def make_backend(spec: dict[str, Any], env: Any, data_dir: str, endpoint: dict[s
 def run_worker(spec: dict[str, Any], out: Connection, cmd: Connection) -> None:
     """Entry point of the worker process (`spec` is plain data: it crosses a spawn boundary)."""
     outbox: queue.Queue[Any] = queue.Queue()
-    sender = threading.Thread(target=_sender, args=(outbox, out), name="worker-sender", daemon=True)
+    live = LiveLink(outbox)
+    sender = threading.Thread(target=_sender, args=(outbox, out, live), name="worker-sender", daemon=True)
     sender.start()
     operator = OperatorChannel()
     real = spec.get("robot") is not None
     threading.Thread(target=_commands, args=(cmd, operator, outbox, _mark_needs_clear(spec) if real else None),
-                     name="worker-commands", daemon=True).start()
+                     kwargs={"live": live}, name="worker-commands", daemon=True).start()
 
     def sink(event: Event) -> None:
         outbox.put(("event", event.model_dump(mode="json")))
@@ -141,6 +164,7 @@ def run_worker(spec: dict[str, Any], out: Connection, cmd: Connection) -> None:
             outbox.put(("done", run_real_episode(spec, backend, operator, [sink], frame_sink)))
             return
         from harness.config import EpisodeConfig
+        from server.runner.fork_episode import fork_backend, fork_start, snapshot_sink
         from sim.env import TaskEnv
         from sim.tasks import get_task
         from sim.tasks.perturbed import perturbed_task
@@ -150,10 +174,17 @@ def run_worker(spec: dict[str, Any], out: Connection, cmd: Connection) -> None:
         if spec.get("perturb"):
             task = perturbed_task(task, spec["perturb"])
         with TaskEnv(task, seed=int(spec["seed"]), clock=spec.get("clock") or task.clock) as env:
-            summary = env.run_episode(config, backend=make_backend(spec.get("backend") or {}, env, spec["data_dir"],
-                                                                   spec.get("endpoint")), sinks=[sink],
-                                      operator=operator, frame_sink=frame_sink, episode_id=spec["episode_id"],
-                                      record_frames_hz=spec.get("record_frames_hz"))
+            live.attach(env.robot.live_stream(live.put))  # renders only while the service renews a lease
+            try:
+                vlm = fork_backend(spec) or make_backend(spec.get("backend") or {}, env, spec["data_dir"],
+                                                         spec.get("endpoint"))
+                summary = env.run_episode(config, backend=vlm, sinks=[sink], operator=operator,
+                                          frame_sink=frame_sink, episode_id=spec["episode_id"],
+                                          record_frames_hz=spec.get("record_frames_hz"),
+                                          snapshots=snapshot_sink(outbox), fork=fork_start(spec))
+            finally:
+                stream_stats = live.detach()
+        summary["live_stream"] = stream_stats
         outbox.put(("done", summary))
     except BaseException as err:
         from server.runner.needs_clear import ArmNeedsClear

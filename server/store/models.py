@@ -1,4 +1,4 @@
-"""SQLAlchemy 2 models: jobs, their episodes, each episode's events and JPEG keyframes.
+"""SQLAlchemy 2 models: jobs, their episodes, each episode's events, JPEG keyframes and cycle snapshots.
 
 Times are Unix seconds (float) so both SQLite and PostgreSQL round-trip them unchanged.
 The Alembic migrations in `server/store/migrations/versions/` create exactly these tables.
@@ -90,3 +90,19 @@ class FrameRow(Base):
     camera: Mapped[str] = mapped_column(String(64), nullable=False)
     t_sim: Mapped[float] = mapped_column(Float, nullable=False)
     jpeg: Mapped[bytes] = mapped_column(LargeBinary, nullable=False)
+
+
+class SnapshotRow(Base):
+    """One executor cycle's snapshot of a simulated episode (`sim.episode_snapshot`: a compressed
+    blob of the MuJoCo state, the task's and the harness's state), what a fork starts from."""
+
+    __tablename__ = "snapshots"
+    __table_args__ = (UniqueConstraint("episode_id", "cycle", name="uq_snapshots_episode_cycle"),)
+
+    id: Mapped[int] = mapped_column(BigId, primary_key=True, autoincrement=True)
+    episode_id: Mapped[str] = mapped_column(ForeignKey("episodes.id", ondelete="CASCADE"), nullable=False, index=True)
+    cycle: Mapped[int] = mapped_column(Integer, nullable=False)
+    seq: Mapped[int] = mapped_column(Integer, nullable=False)
+    t_sim: Mapped[float] = mapped_column(Float, nullable=False)
+    data: Mapped[bytes] = mapped_column(LargeBinary, nullable=False)
+

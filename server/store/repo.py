@@ -15,6 +15,7 @@ from harness.events import Event, parse_event
 from harness.status import TERMINAL_STATUSES
 from server.errors import UnreadableEvent
 from server.store.models import EpisodeRow, EventRow, FrameRow, JobRow
+from server.store.snapshots import SnapshotStore
 
 TERMINAL_EPISODE = TERMINAL_STATUSES
 ACTIVE_JOB = ("queued", "running")
@@ -24,7 +25,7 @@ def new_id() -> str:
     return uuid.uuid4().hex[:16]
 
 
-class Store:
+class Store(SnapshotStore):
     def __init__(self, engine: Engine) -> None:
         self.engine = engine
         self._session = sessionmaker(engine, expire_on_commit=False)
@@ -35,9 +36,12 @@ class Store:
     # ---- jobs ---------------------------------------------------------------------------
     def create_job(self, spec: dict[str, Any], episodes: Sequence[tuple[str, int, str]],
                    idempotency_key: str | None, request_hash: str,
-                   variants: Sequence[dict[str, Any] | None] | None = None) -> tuple[JobRow, bool]:
+                   variants: Sequence[dict[str, Any] | None] | None = None,
+                   running_pid: int | None = None) -> tuple[JobRow, bool]:
         """Insert a job and its queued episodes (task, seed, instruction), each with its evaluation
-        variant when `variants` is given; with a known key return the existing job instead."""
+        variant when `variants` is given; with a known key return the existing job instead.
+        `running_pid`: the episodes are running already, in that process (`motormind fork` runs its
+        episode itself: no scheduler may start it too)."""
         if variants is not None and len(variants) != len(episodes):
             raise ValueError(f"{len(variants)} variants for {len(episodes)} episodes")
         if idempotency_key is not None:
@@ -45,7 +49,8 @@ class Store:
             if existing is not None:
                 return existing, False
         now = time.time()
-        job = JobRow(id=new_id(), created_at=now, updated_at=now, status="queued", spec=spec,
+        status = "queued" if running_pid is None else "running"
+        job = JobRow(id=new_id(), created_at=now, updated_at=now, status=status, spec=spec,
                      idempotency_key=idempotency_key, request_hash=request_hash)
         try:
             with self.session() as s, s.begin():
@@ -53,8 +58,9 @@ class Store:
                 s.flush()
                 for i, (task, seed, instruction) in enumerate(episodes):
                     s.add(EpisodeRow(id=new_id(), job_id=job.id, idx=i, attempt=0, task=task, seed=seed,
-                                     instruction=instruction, status="queued", failure_detail="",
-                                     created_at=now, last_seq=-1, variant=variants[i] if variants else None))
+                                     instruction=instruction, status=status, failure_detail="",
+                                     created_at=now, last_seq=-1, variant=variants[i] if variants else None,
+                                     started_at=None if running_pid is None else now, worker_pid=running_pid))
         except IntegrityError:
             if idempotency_key is None:
                 raise

@@ -126,6 +126,34 @@ class OracleVLM:
         return VLMResult(value=value, raw_text=text, latency_s=time.perf_counter() - start, backend=self.name,
                          model=self.model, attempts=attempts)
 
+    def state(self) -> dict[str, Any]:
+        """Its memory between calls (`sim.oracle.state`), for a cycle snapshot."""
+        from sim.oracle import state as st
+
+        with self._lock:
+            return {"mode": self.mode, "noise": self.noise.describe(), "rng": st.rng_state(self._rng.rng),
+                    "approach": self._approach, "located": st.plain(self._located),
+                    "picked_xy": None if self._picked_xy is None else list(self._picked_xy),
+                    "injected": dict(self.injected), "watch": st.watch_state(self._watch),
+                    "fixtures": st.fixtures_state(self._fixtures), "rack": st.rack_state(self._rack)}
+
+    def restore(self, state: dict[str, Any]) -> None:
+        """Continue from `state()` of the same episode's oracle (a fork with the oracle). Its
+        noise settings may differ from the snapshot's: the error stream continues either way."""
+        from sim.oracle import state as st
+
+        if state.get("mode") != self.mode:
+            raise VLMError(f"the snapshot's oracle ran in {state.get('mode')!r} mode, this one in {self.mode!r}")
+        with self._lock:
+            st.set_rng_state(self._rng.rng, state["rng"])
+            self._approach, self._located = state["approach"], dict(state["located"])
+            picked = state["picked_xy"]
+            self._picked_xy = None if picked is None else (float(picked[0]), float(picked[1]))
+            self.injected = dict(state["injected"])
+            st.restore_watch(self._watch, state["watch"])
+            st.restore_fixtures(self._fixtures, state["fixtures"])
+            st.restore_rack(self._rack, state["rack"])
+
     def _count(self, kind: str) -> None:
         with self._lock:
             self.injected[kind] = self.injected.get(kind, 0) + 1

@@ -80,6 +80,11 @@ class NoiseSource:
         self._rng = random.Random(seed)
         self._lock = threading.Lock()
 
+    @property
+    def rng(self) -> random.Random:
+        """The stream itself (for snapshots: `getstate`/`setstate`)."""
+        return self._rng
+
     def happens(self, rate: float) -> bool:
         if rate <= 0.0:
             return False

@@ -44,8 +44,8 @@ from __future__ import annotations
 import math
 import threading
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass, field
-from typing import TYPE_CHECKING
+from dataclasses import asdict, dataclass, field
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -269,6 +269,30 @@ class InterventionTracker:
         spot = sample_spot(self._rng, sim, act.name, 0.0, min_tcp, act.clearance_mm,
                            near_path=((tcp[0], tcp[1]), (dest[0], dest[1])))
         return None if spot is None else DisplaceObject(act.name, spot[0], spot[1], 0.0)
+
+    # ---- snapshots (stepping thread) ----------------------------------------------------------
+    def state(self) -> dict[str, Any]:
+        """The trigger states, the seeded generator and the firings so far, as JSON-ready data."""
+        with self._lock:
+            history = [{"effect": asdict(f.effect) if isinstance(f.effect, DisplaceObject) else None,
+                        "t_sim": f.t_sim, "intervention": f.intervention, "count": f.count, "trigger": f.trigger,
+                        "tcp_mm": list(f.tcp_mm)} for f in self._history]
+        return {"rng": self._rng.bit_generator.state, "states": [asdict(st) for st in self._states],
+                "history": history}
+
+    def restore(self, state: dict[str, Any]) -> None:
+        """Continue from `state()` of a tracker of the same task (a fork)."""
+        if len(state["states"]) != len(self.specs):
+            raise ValueError(f"the snapshot has {len(state['states'])} intervention states, this task "
+                             f"{len(self.specs)}")
+        self._rng.bit_generator.state = state["rng"]
+        self._states = [_State(**st) for st in state["states"]]
+        history = []
+        for f in state["history"]:
+            effect = DisplaceObject(**f["effect"]) if f["effect"] is not None else self.specs[f["intervention"]].action
+            history.append(Fired(effect, f["t_sim"], f["intervention"], f["count"], f["trigger"], tuple(f["tcp_mm"])))
+        with self._lock:
+            self._history, self._pending = history, []
 
     # ---- any thread -------------------------------------------------------------------------
     def drain(self) -> list[Fired]:

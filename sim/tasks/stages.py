@@ -15,8 +15,8 @@ on, neither the robot nor the object it holds touches the obstacle.
 from __future__ import annotations
 
 import threading
-from dataclasses import dataclass
-from typing import TYPE_CHECKING
+from dataclasses import asdict, dataclass
+from typing import TYPE_CHECKING, Any
 
 from sim.fixtures import KNOB_JOINT, KNOB_ON_RAD
 from sim.tasks.intervention_spec import ReplaceInstruction
@@ -99,6 +99,19 @@ class StageWatch:
             self._record.touched_obstacle_at, self._record.touched_by = t, "the robot"
         elif held is not None and obstacle in sim.item_contacts()[held]:
             self._record.touched_obstacle_at, self._record.touched_by = t, f"the held {held}"
+
+    def state(self) -> dict[str, Any]:
+        """What a snapshot keeps (stepping thread): the goal watched and the record so far."""
+        with self._lock:
+            return {"goal": None if self._goal is None else asdict(self._goal), "record": asdict(self._record),
+                    "down_steps": self._down_steps, "held_before": self._held_before}
+
+    def restore(self, state: dict[str, Any]) -> None:
+        goal = state["goal"]
+        with self._lock:
+            self._goal = None if goal is None else ReplaceInstruction(**{**goal, "keep_on_table": tuple(goal["keep_on_table"])})
+            self._record = StageRecord(**state["record"])
+            self._down_steps, self._held_before, self._knob = state["down_steps"], state["held_before"], None
 
     def record(self) -> StageRecord:
         with self._lock:

@@ -14,10 +14,14 @@ from tests.server.wsclient import collect, open_ws
 
 OP, VIEW = "op-secret-token", "viewer-secret-token"
 OPERATOR_ONLY = {("POST", "/jobs"), ("POST", "/evaluations"), ("POST", "/jobs/{job_id}/resume"), ("POST", "/episodes/{episode_id}/prompt"),
-                 ("POST", "/episodes/{episode_id}/outcome")}
+                 ("POST", "/episodes/{episode_id}/outcome"), ("POST", "/episodes/{episode_id}/takeover"),
+                 ("POST", "/episodes/{episode_id}/jog"), ("POST", "/episodes/{episode_id}/handback"),
+                 ("POST", "/episodes/{episode_id}/fork")}
 PUBLIC = {("GET", "/health")}
 BODIES = {"/jobs": {"tasks": [TASK], "seeds": [0]}, "/evaluations": {"targets": [TASK], "seeds": [0]}, "/episodes/{episode_id}/prompt": {"instruction": "stop"},
-          "/episodes/{episode_id}/outcome": {"success": True}}
+          "/episodes/{episode_id}/outcome": {"success": True},
+          "/episodes/{episode_id}/jog": {"action": {"type": "move", "direction": "up", "distance_mm": 20}},
+          "/episodes/{episode_id}/fork": {"cycle": 1}}
 
 
 @pytest.fixture(scope="module")
@@ -35,7 +39,7 @@ def live(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Live]:
 def _routes(app: TestClient) -> list[tuple[str, str]]:
     paths = app.get("/openapi.json").json()["paths"]
     out = [(m.upper(), p) for p, ops in paths.items() for m in ops]
-    assert len(out) == 20
+    assert len(out) == 24
     return out
 
 

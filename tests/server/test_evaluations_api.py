@@ -201,7 +201,7 @@ def test_migration_0003_adds_a_null_variant_to_existing_episodes(db_url: str) ->
         conn.execute(text("INSERT INTO episodes (id, job_id, idx, attempt, task, seed, instruction, status, "
                           "failure_detail, created_at, last_seq) VALUES ('e', 'j', 0, 0, 't', 0, 'i', 'finished', "
                           "'', 0, -1)"))
-    upgrade(engine)
+    upgrade(engine, "0003")
     assert current_revision(engine) == "0003"
     store = Store(engine)
     ep = store.get_episode("e")
