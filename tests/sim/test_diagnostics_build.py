@@ -1,6 +1,6 @@
 """A tiny diagnostic build (4 questions per capability from one LIBERO task): the files, the
 labels' provenance, that every progress negative carries its simulator verification, and that a
-seed gives the same dataset shape."""
+seed gives the same dataset, byte for byte."""
 
 from __future__ import annotations
 
@@ -55,16 +55,18 @@ def test_every_progress_negative_was_verified_in_simulation(built: tuple[Path, P
         assert ev["done_t1"] is False
 
 
-def test_same_seed_same_dataset_shape(built: tuple[Path, Path]) -> None:
-    """The same seed gives the same tasks, episode seeds, question ids and label counts. (Byte
-    equality is not asserted: two runs of one oracle episode differ by ~0.1 mm in the tool's
-    path, which can move a decision point across a label threshold; see docs/diagnostics.md.)"""
-    a, b = (Dataset.load(root) for root in built)
-    assert [q.id for q in a.questions] == [q.id for q in b.questions]
-    assert [(q.provenance.task, q.provenance.seed) for q in a.questions] == \
-        [(q.provenance.task, q.provenance.seed) for q in b.questions]
-    assert sorted(q.reference().key() for q in a.questions if q.capability != "action") == \
-        sorted(q.reference().key() for q in b.questions if q.capability != "action")
+def test_same_seed_same_dataset(built: tuple[Path, Path]) -> None:
+    """The same seed gives the same dataset byte for byte: the questions file and every image
+    (the manifest differs only in the build's wall time). The rollouts run without the Monitor
+    on the synchronous schedule and the paused clock, where a run is deterministic."""
+    a, b = built
+    assert (a / "questions.jsonl").read_bytes() == (b / "questions.jsonl").read_bytes()
+    images_a = sorted(p.relative_to(a) for p in (a / "images").rglob("*") if p.is_file())
+    images_b = sorted(p.relative_to(b) for p in (b / "images").rglob("*") if p.is_file())
+    assert images_a and images_a == images_b
+    assert all((a / p).read_bytes() == (b / p).read_bytes() for p in images_a)
+    da, db = (Dataset.load(root) for root in built)
+    assert [q.id for q in da.questions] == [q.id for q in db.questions]
 
 
 def test_only_pick_and_place_tasks() -> None:
