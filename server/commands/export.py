@@ -25,22 +25,14 @@ def register(sub: Any) -> None:
 
 
 def cmd_export(args: argparse.Namespace) -> int:
-    from server.commands.serve import settings_from, upgrade_hint
-    from server.errors import SchemaOutdated
+    from server.commands.serve import cli_store, settings_from
     from server.export import ExportError, export_lerobot
     from server.export.check import check_dataset
-    from server.store import Store, make_engine, prepare
 
     if bool(args.episodes) == bool(args.job):
         raise CLIError("give episode ids or --job ID (one of them)")
     settings = settings_from(args)
-    engine = make_engine(settings.db_url)
-    try:
-        try:
-            prepare(engine, upgrade_hint(settings))
-        except SchemaOutdated as err:
-            raise CLIError(str(err)) from None
-        store = Store(engine)
+    with cli_store(settings) as store:
         ids, fps = list(args.episodes), args.fps
         if args.job:
             job = store.get_job(args.job)
@@ -52,8 +44,6 @@ def cmd_export(args: argparse.Namespace) -> int:
             summary = export_lerobot(store, ids, args.out, int(fps or 10), overwrite=args.overwrite)
         except ExportError as err:
             raise CLIError(str(err)) from None
-    finally:
-        engine.dispose()
     for ep in summary.episodes:
         print(f"episode {ep['index']}: {ep['id']}, {ep['length']} frames ({ep['stored_observations']} stored "
               "observations)")

@@ -82,23 +82,16 @@ def _body(args: argparse.Namespace) -> Any:
 
 def cmd_fork(args: argparse.Namespace) -> int:
     from server import fork
-    from server.commands.serve import settings_from, upgrade_hint
-    from server.errors import Conflict, NotFound, SchemaOutdated
+    from server.commands.serve import cli_store, settings_from
+    from server.errors import Conflict, NotFound
     from server.runner.fork_data import replays_origin, worker_fork
     from server.runner.pool import episode_worker_spec
     from server.runner.single import run_one
     from server.service import BadField
-    from server.store import Store, make_engine, prepare
 
     body = _body(args)
     settings = settings_from(args)
-    engine = make_engine(settings.db_url)
-    try:
-        try:
-            prepare(engine, upgrade_hint(settings))
-        except SchemaOutdated as err:
-            raise CLIError(str(err)) from None
-        store = Store(engine)
+    with cli_store(settings) as store:
         try:
             plan = fork.plan(store, args.episode, body)
             job = fork.create_job(store, plan, running_pid=os.getpid())
@@ -121,8 +114,6 @@ def cmd_fork(args: argparse.Namespace) -> int:
             result.update({k: summary.get(k) for k in ("cycles", "vlm_calls", "wall_time_s", "predicate", "oracle")})
         if args.compare or replays_origin(plan.spec["backend"]):
             result["reproduction"] = _reproduction(store, args.episode, args.at, row.id)
-    finally:
-        engine.dispose()
     if args.json:
         print(json.dumps(result))
         return 0

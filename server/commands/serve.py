@@ -5,11 +5,16 @@ from __future__ import annotations
 import argparse
 import importlib.util
 import sys
+from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from server.commands.errors import CLIError
 from server.settings import Settings
+
+if TYPE_CHECKING:
+    from server.store import Store
 
 
 def register(sub: Any) -> None:
@@ -74,6 +79,24 @@ def upgrade_hint(settings: Settings) -> str:
     if settings.db:
         return f"motormind db upgrade --db '{settings.db}'"
     return f"motormind db upgrade --data-dir '{settings.data_dir}'"
+
+
+@contextmanager
+def cli_store(settings: Settings) -> Iterator[Store]:
+    """The store of `settings` for a one-shot command (export, fork): an outdated schema is a
+    CLIError naming the upgrade command; the engine is disposed afterwards."""
+    from server.errors import SchemaOutdated
+    from server.store import Store, make_engine, prepare
+
+    engine = make_engine(settings.db_url)
+    try:
+        try:
+            prepare(engine, upgrade_hint(settings))
+        except SchemaOutdated as err:
+            raise CLIError(str(err)) from None
+        yield Store(engine)
+    finally:
+        engine.dispose()
 
 
 def cmd_db_upgrade(args: argparse.Namespace) -> int:
